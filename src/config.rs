@@ -1,0 +1,725 @@
+//! The case file: a versioned TOML schema with units in the key names, dotted
+//! `--set` overrides, and validation whose errors name the file, the key, the
+//! value and what was expected (ARCHITECTURE lesson 6). Defaults are MODEL.md's.
+
+use crate::outcome::CriticalDiameter;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The case-file schema version this build reads.
+pub const SCHEMA_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Schema version of the case file.
+    #[serde(default = "schema_version")]
+    pub version: u32,
+    /// Free-form name of the case.
+    #[serde(default)]
+    pub name: String,
+    pub particles: ParticlesSpec,
+    #[serde(default)]
+    pub domain: DomainSpec,
+    pub gas: GasSpec,
+    #[serde(default)]
+    pub turbulence: TurbulenceSpec,
+    pub run: RunSpec,
+    #[serde(default)]
+    pub motion: MotionSpec,
+    #[serde(default)]
+    pub collision: CollisionSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+fn schema_version() -> u32 {
+    SCHEMA_VERSION
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSpec {
+    /// Initial number of particles N_pi.
+    pub count: usize,
+    /// Initial diameter d_pi, m.
+    pub diameter_m: f64,
+    /// Material density rho_p, kg/m^3.
+    #[serde(default = "default_density")]
+    pub density_kg_m3: f64,
+}
+
+fn default_density() -> f64 {
+    2250.0
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// Edge of the cubic periodic box, m.
+    pub edge_m: f64,
+}
+
+impl Default for DomainSpec {
+    fn default() -> Self {
+        DomainSpec { edge_m: 1e-3 }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GasSpec {
+    /// Bulk gas velocity in the pipe, m/s (sets the turbulence; the box moves with it).
+    pub velocity_m_s: f64,
+    /// Gas temperature, K.
+    pub temperature_k: f64,
+    /// Gas pressure, Pa.
+    #[serde(default = "default_pressure")]
+    pub pressure_pa: f64,
+}
+
+fn default_pressure() -> f64 {
+    crate::gas::P_ATM_PA
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TurbulenceSource {
+    Analytic,
+    Given,
+    Openfoam,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpenFoamSampleKind {
+    Radial,
+    Average,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurbulenceSpec {
+    /// `analytic` (Fluent pipe estimate), `given` (k, epsilon stated) or `openfoam`.
+    #[serde(default = "default_source")]
+    pub source: TurbulenceSource,
+    /// Hydraulic diameter of the pipe, m (analytic source; Re for all sources).
+    #[serde(default = "default_hydraulic_diameter")]
+    pub hydraulic_diameter_m: f64,
+    /// c_T in T_L = c_T k / epsilon.
+    #[serde(default = "default_c_t")]
+    pub lagrangian_time_coefficient: f64,
+    /// Turbulent kinetic energy, m^2/s^2 (given source).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_m2_s2: Option<f64>,
+    /// Dissipation rate, m^2/s^3 (given source).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsilon_m2_s3: Option<f64>,
+    /// OpenFOAM export: a `.vtm`, `.vtu` or legacy `.vtk` (openfoam source).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// `radial` (nearest cell to r/R) or `average` (volume-weighted cross-section).
+    #[serde(default = "default_sample")]
+    pub sample: OpenFoamSampleKind,
+    /// Radial sample position r/R, 0 = axis (openfoam source, radial sample).
+    #[serde(default)]
+    pub r_over_r: f64,
+}
+
+fn default_source() -> TurbulenceSource {
+    TurbulenceSource::Analytic
+}
+fn default_hydraulic_diameter() -> f64 {
+    0.12
+}
+fn default_c_t() -> f64 {
+    0.3
+}
+fn default_sample() -> OpenFoamSampleKind {
+    OpenFoamSampleKind::Radial
+}
+
+impl Default for TurbulenceSpec {
+    fn default() -> Self {
+        TurbulenceSpec {
+            source: default_source(),
+            hydraulic_diameter_m: default_hydraulic_diameter(),
+            lagrangian_time_coefficient: default_c_t(),
+            k_m2_s2: None,
+            epsilon_m2_s3: None,
+            file: None,
+            sample: default_sample(),
+            r_over_r: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Time step, s.
+    pub dt_s: f64,
+    /// End time, s.
+    pub end_time_s: f64,
+    /// Seed of every random stream.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionModel {
+    Langevin,
+    Ballistic,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// `langevin` (independent Ornstein-Uhlenbeck fluid velocity seen) or `ballistic`.
+    #[serde(default = "default_motion")]
+    pub model: MotionModel,
+    /// Per-component standard deviation of the Maxwellian velocities, m/s (ballistic).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_std_m_s: Option<f64>,
+}
+
+fn default_motion() -> MotionModel {
+    MotionModel::Langevin
+}
+
+impl Default for MotionSpec {
+    fn default() -> Self {
+        MotionSpec {
+            model: default_motion(),
+            velocity_std_m_s: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detection {
+    Trajectory,
+    Stochastic,
+    Paper,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionSpec {
+    /// `trajectory` (exact swept spheres), `stochastic` (P_12 in cells) or `paper` (eq. (1)).
+    #[serde(default = "default_detection")]
+    pub detection: Detection,
+    /// Whether colliding pairs below the critical velocity merge.
+    #[serde(default = "yes")]
+    pub agglomeration: bool,
+    /// Normal restitution coefficient e, in (0, 1].
+    #[serde(default = "default_restitution")]
+    pub restitution: f64,
+    /// Coulomb friction coefficient mu_f, >= 0.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Diameter in the critical velocity: `domain_mean` (eq. (2)) or `pair`.
+    #[serde(default = "default_critical_diameter")]
+    pub critical_diameter: CriticalDiameter,
+    /// Hamaker constant A, J.
+    #[serde(default = "default_hamaker")]
+    pub hamaker_j: f64,
+    /// Contact distance z_0, m.
+    #[serde(default = "default_z0")]
+    pub contact_distance_m: f64,
+    /// Plastic yield pressure p_pl, Pa.
+    #[serde(default = "default_yield")]
+    pub yield_pressure_pa: f64,
+    /// Collision cells per box edge in `stochastic` mode; 0 = about 8 particles a cell.
+    #[serde(default)]
+    pub stochastic_cells_per_edge: usize,
+}
+
+fn default_detection() -> Detection {
+    Detection::Trajectory
+}
+fn yes() -> bool {
+    true
+}
+fn default_restitution() -> f64 {
+    0.5
+}
+fn default_friction() -> f64 {
+    0.3
+}
+fn default_critical_diameter() -> CriticalDiameter {
+    CriticalDiameter::DomainMean
+}
+fn default_hamaker() -> f64 {
+    2e-19
+}
+fn default_z0() -> f64 {
+    4e-10
+}
+fn default_yield() -> f64 {
+    1e9
+}
+
+impl Default for CollisionSpec {
+    fn default() -> Self {
+        CollisionSpec {
+            detection: default_detection(),
+            agglomeration: true,
+            restitution: default_restitution(),
+            friction: default_friction(),
+            critical_diameter: default_critical_diameter(),
+            hamaker_j: default_hamaker(),
+            contact_distance_m: default_z0(),
+            yield_pressure_pa: default_yield(),
+            stochastic_cells_per_edge: 0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Interval between time-series rows and size-distribution snapshots, s; 0 = end/20.
+    #[serde(default)]
+    pub interval_s: f64,
+    /// Bin width of the size distributions, m.
+    #[serde(default = "default_bin")]
+    pub size_bin_width_m: f64,
+}
+
+fn default_bin() -> f64 {
+    0.1e-6
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            interval_s: 0.0,
+            size_bin_width_m: default_bin(),
+        }
+    }
+}
+
+/// A problem with a case, naming where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseError {
+    /// The case file (with `--set` overrides noted where they apply).
+    pub origin: String,
+    /// Dotted key, empty for file-level problems.
+    pub key: String,
+    pub message: String,
+}
+
+impl fmt::Display for CaseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}: {}", self.origin, self.message)
+        } else {
+            write!(f, "{}: key `{}`: {}", self.origin, self.key, self.message)
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+impl Case {
+    /// Reads a case file, applies `KEY=VALUE` overrides and validates the result.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Case, CaseError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CaseError {
+            origin: origin.clone(),
+            key: String::new(),
+            message: format!("cannot read the case file: {e}"),
+        })?;
+        Case::from_toml_str(&text, &origin, overrides)
+    }
+
+    /// Parses case text; `origin` names it in errors.
+    pub fn from_toml_str(
+        text: &str,
+        origin: &str,
+        overrides: &[String],
+    ) -> Result<Case, CaseError> {
+        let file_err = |message: String| CaseError {
+            origin: origin.to_string(),
+            key: String::new(),
+            message,
+        };
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| file_err(format!("not valid TOML: {}", e.message())))?;
+        for o in overrides {
+            apply_override(&mut table, o).map_err(|message| CaseError {
+                origin: format!("{origin} (--set {o})"),
+                key: o.split('=').next().unwrap_or("").trim().to_string(),
+                message,
+            })?;
+        }
+        let origin = if overrides.is_empty() {
+            origin.to_string()
+        } else {
+            format!("{origin} (with --set overrides)")
+        };
+        let case: Case =
+            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+                let key = e.path().to_string();
+                CaseError {
+                    origin: origin.clone(),
+                    key: if key == "." { String::new() } else { key },
+                    message: e.into_inner().message().to_string(),
+                }
+            })?;
+        case.validate(&origin)?;
+        Ok(case)
+    }
+
+    /// Checks every value against what the physics needs.
+    fn validate(&self, origin: &str) -> Result<(), CaseError> {
+        let err = |key: &str, value: String, expected: &str| CaseError {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message: format!("value {value} is invalid: expected {expected}"),
+        };
+        let positive = |key: &str, v: f64, what: &str| -> Result<(), CaseError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(err(
+                    key,
+                    format!("{v}"),
+                    &format!("a positive finite {what}"),
+                ))
+            }
+        };
+        if self.version != SCHEMA_VERSION {
+            return Err(err(
+                "version",
+                self.version.to_string(),
+                &format!("schema version {SCHEMA_VERSION}"),
+            ));
+        }
+        let p = &self.particles;
+        if p.count < 2 {
+            return Err(err(
+                "particles.count",
+                p.count.to_string(),
+                "at least 2 particles",
+            ));
+        }
+        positive("particles.diameter_m", p.diameter_m, "diameter in metres")?;
+        positive(
+            "particles.density_kg_m3",
+            p.density_kg_m3,
+            "density in kg/m^3",
+        )?;
+        positive("domain.edge_m", self.domain.edge_m, "box edge in metres")?;
+        if p.diameter_m >= self.domain.edge_m / 4.0 {
+            return Err(err(
+                "particles.diameter_m",
+                format!("{}", p.diameter_m),
+                "a diameter below a quarter of the box edge (domain.edge_m)",
+            ));
+        }
+        let phi = self.volume_fraction();
+        if phi > MAX_PLACEABLE_VOLUME_FRACTION {
+            return Err(err(
+                "particles.count",
+                p.count.to_string(),
+                &format!(
+                    "a volume fraction that random placement can reach (at most {MAX_PLACEABLE_VOLUME_FRACTION}); \
+                     {} particles of {} m in a box of edge {} m fill {phi:.3} of it",
+                    p.count, p.diameter_m, self.domain.edge_m
+                ),
+            ));
+        }
+        let g = &self.gas;
+        if !(g.velocity_m_s.is_finite() && g.velocity_m_s >= 0.0) {
+            return Err(err(
+                "gas.velocity_m_s",
+                format!("{}", g.velocity_m_s),
+                "a non-negative finite bulk velocity in m/s",
+            ));
+        }
+        positive(
+            "gas.temperature_k",
+            g.temperature_k,
+            "absolute temperature in K",
+        )?;
+        positive("gas.pressure_pa", g.pressure_pa, "pressure in Pa")?;
+        self.validate_turbulence(origin)?;
+        let r = &self.run;
+        positive("run.dt_s", r.dt_s, "time step in s")?;
+        positive("run.end_time_s", r.end_time_s, "end time in s")?;
+        if r.dt_s > r.end_time_s {
+            return Err(err(
+                "run.dt_s",
+                format!("{}", r.dt_s),
+                &format!(
+                    "a time step no longer than run.end_time_s = {}",
+                    r.end_time_s
+                ),
+            ));
+        }
+        match (self.motion.model, self.motion.velocity_std_m_s) {
+            (MotionModel::Ballistic, None) => {
+                return Err(err(
+                    "motion.velocity_std_m_s",
+                    "(missing)".into(),
+                    "a per-component velocity standard deviation in m/s for motion.model = \"ballistic\"",
+                ))
+            }
+            (MotionModel::Ballistic, Some(s)) => positive("motion.velocity_std_m_s", s, "speed in m/s")?,
+            (MotionModel::Langevin, Some(s)) => {
+                return Err(err(
+                    "motion.velocity_std_m_s",
+                    format!("{s}"),
+                    "no value: it applies only to motion.model = \"ballistic\" (langevin takes u' from k)",
+                ))
+            }
+            (MotionModel::Langevin, None) => {}
+        }
+        let c = &self.collision;
+        if !(c.restitution > 0.0 && c.restitution <= 1.0) {
+            return Err(err(
+                "collision.restitution",
+                format!("{}", c.restitution),
+                "a restitution coefficient e with 0 < e <= 1",
+            ));
+        }
+        if !(c.friction.is_finite() && c.friction >= 0.0) {
+            return Err(err(
+                "collision.friction",
+                format!("{}", c.friction),
+                "a non-negative finite friction coefficient",
+            ));
+        }
+        positive("collision.hamaker_j", c.hamaker_j, "Hamaker constant in J")?;
+        positive(
+            "collision.contact_distance_m",
+            c.contact_distance_m,
+            "distance in m",
+        )?;
+        positive(
+            "collision.yield_pressure_pa",
+            c.yield_pressure_pa,
+            "pressure in Pa",
+        )?;
+        let o = &self.output;
+        if !(o.interval_s.is_finite() && o.interval_s >= 0.0) {
+            return Err(err(
+                "output.interval_s",
+                format!("{}", o.interval_s),
+                "a non-negative interval in s (0 = end time / 20)",
+            ));
+        }
+        positive(
+            "output.size_bin_width_m",
+            o.size_bin_width_m,
+            "bin width in m",
+        )?;
+        Ok(())
+    }
+
+    fn validate_turbulence(&self, origin: &str) -> Result<(), CaseError> {
+        let t = &self.turbulence;
+        let err = |key: &str, message: String| CaseError {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let source = match t.source {
+            TurbulenceSource::Analytic => "analytic",
+            TurbulenceSource::Given => "given",
+            TurbulenceSource::Openfoam => "openfoam",
+        };
+        let only_for = |key: &str, set: bool, wanted: TurbulenceSource, name: &str| {
+            if set && t.source != wanted {
+                Err(err(
+                    key,
+                    format!("applies only to turbulence.source = \"{name}\", not \"{source}\""),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        only_for(
+            "turbulence.k_m2_s2",
+            t.k_m2_s2.is_some(),
+            TurbulenceSource::Given,
+            "given",
+        )?;
+        only_for(
+            "turbulence.epsilon_m2_s3",
+            t.epsilon_m2_s3.is_some(),
+            TurbulenceSource::Given,
+            "given",
+        )?;
+        only_for(
+            "turbulence.file",
+            t.file.is_some(),
+            TurbulenceSource::Openfoam,
+            "openfoam",
+        )?;
+        if !(t.hydraulic_diameter_m.is_finite() && t.hydraulic_diameter_m > 0.0) {
+            return Err(err(
+                "turbulence.hydraulic_diameter_m",
+                format!(
+                    "value {} is invalid: expected a positive diameter in m",
+                    t.hydraulic_diameter_m
+                ),
+            ));
+        }
+        let c_t = t.lagrangian_time_coefficient;
+        if !(c_t.is_finite() && c_t > 0.0) {
+            return Err(err(
+                "turbulence.lagrangian_time_coefficient",
+                format!("value {c_t} is invalid: expected a positive c_T (typically 0.15-0.6)"),
+            ));
+        }
+        if t.source == TurbulenceSource::Given {
+            for (key, v) in [
+                ("turbulence.k_m2_s2", t.k_m2_s2),
+                ("turbulence.epsilon_m2_s3", t.epsilon_m2_s3),
+            ] {
+                match v {
+                    None => {
+                        return Err(err(
+                            key,
+                            "is required for turbulence.source = \"given\"".into(),
+                        ))
+                    }
+                    Some(v) if !(v.is_finite() && v > 0.0) => {
+                        return Err(err(
+                            key,
+                            format!("value {v} is invalid: expected a positive finite value"),
+                        ))
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+        if t.source == TurbulenceSource::Openfoam && t.file.is_none() {
+            return Err(err(
+                "turbulence.file",
+                "is required for turbulence.source = \"openfoam\": the path of the VTK export (.vtm, .vtu or .vtk)".into(),
+            ));
+        }
+        if !(0.0..=1.0).contains(&t.r_over_r) {
+            return Err(err(
+                "turbulence.r_over_r",
+                format!(
+                    "value {} is invalid: expected a radial position r/R in [0, 1]",
+                    t.r_over_r
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Initial particle volume fraction.
+    pub fn volume_fraction(&self) -> f64 {
+        let p = &self.particles;
+        p.count as f64 * std::f64::consts::PI / 6.0 * p.diameter_m.powi(3)
+            / self.domain.edge_m.powi(3)
+    }
+
+    /// Number of time steps: end time over dt, rounded to the nearest whole step.
+    pub fn steps(&self) -> u64 {
+        ((self.run.end_time_s / self.run.dt_s).round() as u64).max(1)
+    }
+
+    /// Steps between outputs.
+    pub fn output_every(&self) -> u64 {
+        let interval = if self.output.interval_s > 0.0 {
+            self.output.interval_s
+        } else {
+            self.run.end_time_s / 20.0
+        };
+        ((interval / self.run.dt_s).round() as u64).clamp(1, self.steps())
+    }
+}
+
+/// Random sequential placement of hard spheres jams near 0.38; beyond this the
+/// redraws would take too long to be worth trying.
+pub const MAX_PLACEABLE_VOLUME_FRACTION: f64 = 0.3;
+
+/// Sets the value at a dotted key path, creating tables on the way. The value
+/// is parsed as TOML; a bare word that is not valid TOML is taken as a string.
+fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), String> {
+    let (key, raw) = arg
+        .split_once('=')
+        .ok_or_else(|| "expected KEY=VALUE, e.g. particles.count=10000".to_string())?;
+    let key = key.trim();
+    let raw = raw.trim();
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("parsed table has the key v"),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("`{key}` is not a dotted key path"));
+    }
+    let mut node = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = node
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        node = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{part}` in `{key}` is a value, not a table"))?;
+    }
+    node.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[particles]
+count = 100
+diameter_m = 5e-6
+[gas]
+velocity_m_s = 2.0
+temperature_k = 293.15
+[run]
+dt_s = 5e-6
+end_time_s = 5e-4
+"#;
+
+    #[test]
+    fn defaults_and_overrides() {
+        let c = Case::from_toml_str(MINIMAL, "t.toml", &[]).unwrap();
+        assert_eq!(c.collision.restitution, 0.5);
+        assert_eq!(c.domain.edge_m, 1e-3);
+        assert_eq!(c.steps(), 100);
+        assert_eq!(c.output_every(), 5);
+        let c = Case::from_toml_str(
+            MINIMAL,
+            "t.toml",
+            &[
+                "motion.model=ballistic".into(),
+                "motion.velocity_std_m_s=0.1".into(),
+                "run.seed=7".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.motion.model, MotionModel::Ballistic);
+        assert_eq!(c.run.seed, 7);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = Case::from_toml_str(MINIMAL, "t.toml", &["particles.colour=1".into()]).unwrap_err();
+        let s = e.to_string();
+        assert!(s.contains("particles") && s.contains("colour"), "{s}");
+    }
+}

@@ -1,0 +1,50 @@
+//! Random streams keyed by what they are for, so that results do not depend on
+//! thread count or on the order particles are processed in (ARCHITECTURE lesson 5).
+
+use rand_pcg::Pcg64Mcg;
+
+/// What a stream is used for; each purpose gets independent streams.
+#[derive(Debug, Clone, Copy)]
+#[repr(u64)]
+pub enum Purpose {
+    Placement = 1,
+    InitialVelocity = 2,
+    FluidVelocity = 3,
+    PaperProbability = 4,
+    StochasticCollision = 5,
+}
+
+/// SplitMix64 finaliser: a bijective mix with good avalanche.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A generator for (seed, purpose, a, b): e.g. (particle id, step).
+pub fn stream(seed: u64, purpose: Purpose, a: u64, b: u64) -> Pcg64Mcg {
+    let h1 = mix(seed ^ mix(purpose as u64));
+    let h2 = mix(h1 ^ a);
+    let h3 = mix(h2 ^ mix(b ^ 0x5851_F42D_4C95_7F2D));
+    // The MCG state must be odd; the high half adds independent bits.
+    let state = ((h3 as u128) << 64 | (mix(h3 ^ h2) as u128)) | 1;
+    Pcg64Mcg::new(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn streams_are_distinct_and_repeatable() {
+        let a: f64 = stream(1, Purpose::FluidVelocity, 7, 3).gen();
+        let b: f64 = stream(1, Purpose::FluidVelocity, 7, 3).gen();
+        let c: f64 = stream(1, Purpose::FluidVelocity, 3, 7).gen();
+        let d: f64 = stream(2, Purpose::FluidVelocity, 7, 3).gen();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert_ne!(a, d);
+    }
+}
