@@ -1,1 +1,842 @@
 //! Reader for the VTK export of the OpenFOAM pipe case (MODEL.md section 2, source 3).
+//!
+//! The case (`cases/openfoam/`) is a fully developed pipe flow solved on a
+//! 5-degree wedge around the **x axis** (y = z = 0); `foamToVTK` exports it as
+//! a `.vtm` multiblock index pointing at `<case>_<iter>/internal.vtu` (cell
+//! data: k, epsilon, U, ..., and the exact cell centres `C` and volumes `V`
+//! written by the `writeCellCentres`/`writeCellVolumes` function objects).
+//!
+//! [`read_turbulence`] accepts the `.vtm` index, the `.vtu` itself, or a legacy
+//! `.vtk` export (`foamToVTK -legacy`, ascii or binary), and returns k and
+//! epsilon either at the cell whose centre is nearest to a radial position
+//! r/R, or as a volume-weighted average over all cells (which, for a slab of
+//! uniform cross-section, is the cross-section average).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use vtkio::model::{Attribute, CellType, DataSet, UnstructuredGridPiece};
+use vtkio::Vtk;
+
+/// Where to take k and epsilon from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SampleSpec {
+    /// The cell whose centre is nearest to radius `r_over_r * R` (0 = axis, 1 = wall).
+    Radial { r_over_r: f64 },
+    /// Volume-weighted average over all cells of the export.
+    Average,
+}
+
+/// k and epsilon taken from an OpenFOAM export, with where they came from.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OpenFoamTurbulence {
+    /// Path as given by the user.
+    pub file: PathBuf,
+    /// The `.vtu` or `.vtk` actually read.
+    pub dataset: PathBuf,
+    /// Time (SIMPLE iteration for a steady run) of the export, if known.
+    pub time: Option<f64>,
+    /// Human-readable description of the sample.
+    pub sample: String,
+    /// Cell index used for a point sample.
+    pub cell: Option<usize>,
+    /// That cell's centre, m.
+    pub cell_centre_m: Option<[f64; 3]>,
+    /// r/R of that cell's centre.
+    pub cell_r_over_r: Option<f64>,
+    /// Pipe radius from the mesh: largest distance of a mesh point from the x axis, m.
+    pub pipe_radius_m: f64,
+    /// Turbulent kinetic energy, m^2/s^2.
+    pub k_m2_s2: f64,
+    /// Dissipation rate, m^2/s^3.
+    pub epsilon_m2_s3: f64,
+}
+
+/// Everything that can go wrong reading an export. Every message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenFoamError {
+    #[error("OpenFOAM export {path}: file does not exist")]
+    Missing { path: PathBuf },
+    #[error("OpenFOAM export {path}: cannot read it: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("OpenFOAM export {path}: not a usable .vtm index: {problem}")]
+    BadIndex { path: PathBuf, problem: String },
+    #[error("OpenFOAM export {path}: cannot parse the VTK data: {problem}")]
+    Parse { path: PathBuf, problem: String },
+    #[error("OpenFOAM export {path}: unsupported file type (expected .vtm, .vtu or legacy .vtk)")]
+    UnsupportedFile { path: PathBuf },
+    #[error(
+        "OpenFOAM export {path}: holds {found}, not an unstructured grid; \
+         give the internal mesh (.vtm index, internal.vtu or legacy .vtk), not a boundary patch"
+    )]
+    WrongKind { path: PathBuf, found: String },
+    #[error("OpenFOAM export {path}: {problem}")]
+    BadMesh { path: PathBuf, problem: String },
+    #[error(
+        "OpenFOAM export {path}: no cell field '{field}' (cell fields present: {present}); \
+         a laminar run has no k or epsilon, and foamToVTK must be asked for them \
+         (-fields '(k epsilon ...)')"
+    )]
+    MissingField {
+        path: PathBuf,
+        field: String,
+        present: String,
+    },
+    #[error("OpenFOAM export {path}: cell field '{field}' {problem}")]
+    BadField {
+        path: PathBuf,
+        field: String,
+        problem: String,
+    },
+    #[error(
+        "OpenFOAM export {path}: {field} = {value} in cell {cell}; it must be finite and positive"
+    )]
+    BadValue {
+        path: PathBuf,
+        field: String,
+        cell: usize,
+        value: f64,
+    },
+    #[error("sample position r/R = {r_over_r} (for {path}) is outside [0, 1]")]
+    SampleOutOfRange { path: PathBuf, r_over_r: f64 },
+    #[error(
+        "OpenFOAM export {path}: sample position r/R = {r_over_r} (r = {r_m} m) is outside the mesh, \
+         which spans r = {r_min_m} .. {r_max_m} m from the x axis"
+    )]
+    OutsideMesh {
+        path: PathBuf,
+        r_over_r: f64,
+        r_m: f64,
+        r_min_m: f64,
+        r_max_m: f64,
+    },
+}
+
+type Result<T> = std::result::Result<T, OpenFoamError>;
+
+/// Read k and epsilon from an OpenFOAM VTK export (see the module docs).
+pub fn read_turbulence(path: &Path, sample: &SampleSpec) -> Result<OpenFoamTurbulence> {
+    if let SampleSpec::Radial { r_over_r } = sample {
+        if !(r_over_r.is_finite() && (0.0..=1.0).contains(r_over_r)) {
+            return Err(OpenFoamError::SampleOutOfRange {
+                path: path.to_path_buf(),
+                r_over_r: *r_over_r,
+            });
+        }
+    }
+    let (dataset, index_time) = resolve_dataset(path)?;
+    let grid = load_grid(&dataset)?;
+    let time = grid.time.or(index_time);
+
+    let n = grid.num_cells;
+    if n == 0 || grid.points.is_empty() {
+        return Err(OpenFoamError::BadMesh {
+            path: dataset,
+            problem: "the mesh has no cells".into(),
+        });
+    }
+    let k = grid.scalar(&dataset, "k")?;
+    let epsilon = grid.scalar(&dataset, "epsilon")?;
+    for (name, values) in [("k", &k), ("epsilon", &epsilon)] {
+        if let Some((cell, &value)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+        {
+            return Err(OpenFoamError::BadValue {
+                path: dataset.clone(),
+                field: name.into(),
+                cell,
+                value,
+            });
+        }
+    }
+
+    // Radial extent of the mesh about the pipe (x) axis.
+    let radius = |p: &[f64; 3]| p[1].hypot(p[2]);
+    let r_max = grid.points.iter().map(radius).fold(0.0, f64::max);
+    let r_min = grid.points.iter().map(radius).fold(f64::INFINITY, f64::min);
+    if !(r_max.is_finite() && r_max > 0.0) {
+        return Err(OpenFoamError::BadMesh {
+            path: dataset,
+            problem: format!("the mesh points do not surround the x axis (largest radius {r_max})"),
+        });
+    }
+
+    let (centres, volumes) = grid.centres_and_volumes(&dataset)?;
+
+    let mut out = OpenFoamTurbulence {
+        file: path.to_path_buf(),
+        dataset: dataset.clone(),
+        time,
+        sample: String::new(),
+        cell: None,
+        cell_centre_m: None,
+        cell_r_over_r: None,
+        pipe_radius_m: r_max,
+        k_m2_s2: 0.0,
+        epsilon_m2_s3: 0.0,
+    };
+    match sample {
+        SampleSpec::Average => {
+            let total: f64 = volumes.iter().sum();
+            let avg = |f: &[f64]| f.iter().zip(&volumes).map(|(a, w)| a * w).sum::<f64>() / total;
+            out.k_m2_s2 = avg(&k);
+            out.epsilon_m2_s3 = avg(&epsilon);
+            out.sample = format!("volume-weighted cross-section average over {n} cells");
+        }
+        SampleSpec::Radial { r_over_r } => {
+            let r_target = r_over_r * r_max;
+            // Tolerance for round-off in the float32 coordinates.
+            let tol = 1e-6 * r_max;
+            if r_target < r_min - tol || r_target > r_max + tol {
+                return Err(OpenFoamError::OutsideMesh {
+                    path: dataset,
+                    r_over_r: *r_over_r,
+                    r_m: r_target,
+                    r_min_m: r_min,
+                    r_max_m: r_max,
+                });
+            }
+            // Distance in the meridional (wedge) plane: each cell centre is
+            // mapped to (x, r = sqrt(y^2 + z^2)) and compared with the point
+            // (x_mid, r_target), x_mid the middle of the cell centres' axial
+            // range. In the periodic slab the flow does not depend on x, so
+            // in effect this is the cell whose centre radius is nearest to
+            // r_target; ties go to the lowest cell index.
+            let (x_lo, x_hi) = centres
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                    (lo.min(c[0]), hi.max(c[0]))
+                });
+            let x_mid = 0.5 * (x_lo + x_hi);
+            let mut best = 0;
+            let mut best_d2 = f64::INFINITY;
+            for (i, c) in centres.iter().enumerate() {
+                let d2 = (c[0] - x_mid).powi(2) + (radius(c) - r_target).powi(2);
+                if d2 < best_d2 {
+                    best = i;
+                    best_d2 = d2;
+                }
+            }
+            let c = centres[best];
+            out.cell = Some(best);
+            out.cell_centre_m = Some(c);
+            out.cell_r_over_r = Some(radius(&c) / r_max);
+            out.k_m2_s2 = k[best];
+            out.epsilon_m2_s3 = epsilon[best];
+            out.sample = format!(
+                "r/R = {r_over_r:.3} (nearest cell centre: cell {best} at r/R = {:.4})",
+                radius(&c) / r_max
+            );
+        }
+    }
+    Ok(out)
+}
+
+/// The unstructured grid of an export, in f64.
+struct Grid {
+    points: Vec<[f64; 3]>,
+    num_cells: usize,
+    /// Point indices of each cell, and its VTK type.
+    cells: Vec<(CellType, Vec<usize>)>,
+    /// Cell fields: name -> (components, values).
+    cell_data: HashMap<String, (usize, Vec<f64>)>,
+    time: Option<f64>,
+}
+
+impl Grid {
+    fn field(&self, path: &Path, name: &str, ncomp: usize) -> Result<&[f64]> {
+        let (nc, values) = self
+            .cell_data
+            .get(name)
+            .ok_or_else(|| OpenFoamError::MissingField {
+                path: path.to_path_buf(),
+                field: name.into(),
+                present: {
+                    let mut names: Vec<&str> = self.cell_data.keys().map(|s| s.as_str()).collect();
+                    names.sort_unstable();
+                    if names.is_empty() {
+                        "none".into()
+                    } else {
+                        names.join(", ")
+                    }
+                },
+            })?;
+        if *nc != ncomp || values.len() != ncomp * self.num_cells {
+            return Err(OpenFoamError::BadField {
+                path: path.to_path_buf(),
+                field: name.into(),
+                problem: format!(
+                    "has {nc} component(s) and {} values; expected {ncomp} component(s) for each of {} cells",
+                    values.len(),
+                    self.num_cells
+                ),
+            });
+        }
+        Ok(values)
+    }
+
+    fn scalar(&self, path: &Path, name: &str) -> Result<Vec<f64>> {
+        self.field(path, name, 1).map(|v| v.to_vec())
+    }
+
+    /// Cell centres and volumes: the exported `C` and `V` when present
+    /// (exact, from OpenFOAM), otherwise computed from the cell vertices.
+    fn centres_and_volumes(&self, path: &Path) -> Result<(Vec<[f64; 3]>, Vec<f64>)> {
+        let from_vertices = if self.cell_data.contains_key("C") && self.cell_data.contains_key("V")
+        {
+            None
+        } else {
+            Some(self.geometric_centres_and_volumes(path)?)
+        };
+        let centres = if self.cell_data.contains_key("C") {
+            self.field(path, "C", 3)?
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect()
+        } else {
+            from_vertices.as_ref().expect("computed above").0.clone()
+        };
+        let volumes = if self.cell_data.contains_key("V") {
+            self.field(path, "V", 1)?.to_vec()
+        } else {
+            from_vertices.as_ref().expect("computed above").1.clone()
+        };
+        for (name, bad) in [
+            (
+                "C",
+                centres
+                    .iter()
+                    .position(|c| !c.iter().all(|x| x.is_finite())),
+            ),
+            (
+                "V",
+                volumes.iter().position(|v| !(v.is_finite() && *v > 0.0)),
+            ),
+        ] {
+            if let Some(cell) = bad {
+                return Err(OpenFoamError::BadField {
+                    path: path.to_path_buf(),
+                    field: name.into(),
+                    problem: format!("is not finite (or, for V, not positive) in cell {cell}"),
+                });
+            }
+        }
+        Ok((centres, volumes))
+    }
+
+    /// Fallback when the export lacks `C` or `V` (it was made without the
+    /// writeCellCentres/writeCellVolumes function objects). A plain vertex
+    /// average of a cell's points is biased for the annular hex cells (its
+    /// radius is below the centroid's), so, like OpenFOAM itself, each face is
+    /// split into triangles about its vertex average, each triangle joined to
+    /// the cell's vertex average into a tetrahedron, and the centre is the
+    /// volume-weighted centroid of those tetrahedra. Collapsed (degenerate)
+    /// faces of the wedge cells on the axis contribute nothing.
+    fn geometric_centres_and_volumes(&self, path: &Path) -> Result<(Vec<[f64; 3]>, Vec<f64>)> {
+        let mut centres = Vec::with_capacity(self.cells.len());
+        let mut volumes = Vec::with_capacity(self.cells.len());
+        for (i, (kind, verts)) in self.cells.iter().enumerate() {
+            let faces: &[&[usize]] = match (kind, verts.len()) {
+                (CellType::Tetra, 4) => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[0, 3, 2]],
+                (CellType::Pyramid, 5) => &[&[0, 3, 2, 1], &[0, 1, 4], &[1, 2, 4], &[2, 3, 4], &[3, 0, 4]],
+                (CellType::Wedge, 6) => &[&[0, 1, 2], &[3, 5, 4], &[0, 3, 4, 1], &[1, 4, 5, 2], &[2, 5, 3, 0]],
+                (CellType::Hexahedron, 8) => &[
+                    &[0, 3, 2, 1],
+                    &[4, 5, 6, 7],
+                    &[0, 1, 5, 4],
+                    &[1, 2, 6, 5],
+                    &[2, 3, 7, 6],
+                    &[3, 0, 4, 7],
+                ],
+                _ => {
+                    return Err(OpenFoamError::BadMesh {
+                        path: path.to_path_buf(),
+                        problem: format!(
+                            "cell {i} is a {kind:?} with {} points; without exported cell centres C and \
+                             volumes V only tetra, pyramid, wedge and hexahedron cells are handled",
+                            verts.len()
+                        ),
+                    })
+                }
+            };
+            let p = |j: usize| -> Result<[f64; 3]> {
+                self.points
+                    .get(verts[j])
+                    .copied()
+                    .ok_or_else(|| OpenFoamError::BadMesh {
+                        path: path.to_path_buf(),
+                        problem: format!(
+                            "cell {i} refers to point {} of {}",
+                            verts[j],
+                            self.points.len()
+                        ),
+                    })
+            };
+            let mut apex = [0.0; 3];
+            for j in 0..verts.len() {
+                let q = p(j)?;
+                for d in 0..3 {
+                    apex[d] += q[d] / verts.len() as f64;
+                }
+            }
+            let mut vol = 0.0;
+            let mut moment = [0.0; 3];
+            for face in faces {
+                let mut fc = [0.0; 3];
+                for &j in face.iter() {
+                    let q = p(j)?;
+                    for d in 0..3 {
+                        fc[d] += q[d] / face.len() as f64;
+                    }
+                }
+                for e in 0..face.len() {
+                    let a = p(face[e])?;
+                    let b = p(face[(e + 1) % face.len()])?;
+                    let tv = tet_volume(apex, fc, a, b).abs();
+                    vol += tv;
+                    for d in 0..3 {
+                        moment[d] += tv * (apex[d] + fc[d] + a[d] + b[d]) / 4.0;
+                    }
+                }
+            }
+            if vol > 0.0 {
+                centres.push([moment[0] / vol, moment[1] / vol, moment[2] / vol]);
+            } else {
+                centres.push(apex);
+            }
+            volumes.push(vol);
+        }
+        Ok((centres, volumes))
+    }
+}
+
+fn tet_volume(a: [f64; 3], b: [f64; 3], c: [f64; 3], d: [f64; 3]) -> f64 {
+    let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+    let w = [d[0] - a[0], d[1] - a[1], d[2] - a[2]];
+    (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0])
+        + u[2] * (v[0] * w[1] - v[1] * w[0]))
+        / 6.0
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    if !path.exists() {
+        return Err(OpenFoamError::Missing {
+            path: path.to_path_buf(),
+        });
+    }
+    std::fs::read(path).map_err(|source| OpenFoamError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// For a `.vtm` index: the internal-mesh dataset it points to (its `file=`
+/// attribute, relative to the .vtm) and the index's TimeValue. Any other file
+/// is its own dataset.
+fn resolve_dataset(path: &Path) -> Result<(PathBuf, Option<f64>)> {
+    if extension(path) != "vtm" {
+        return Ok((path.to_path_buf(), None));
+    }
+    let bytes = read_bytes(path)?;
+    let text = String::from_utf8_lossy(&bytes);
+    let bad = |problem: String| OpenFoamError::BadIndex {
+        path: path.to_path_buf(),
+        problem,
+    };
+    if xml_root_type(&text).as_deref() != Some("vtkMultiBlockDataSet") {
+        return Err(bad(
+            "it is not a VTKFile of type vtkMultiBlockDataSet".into()
+        ));
+    }
+    // foamToVTK writes `<DataSet name='internal' file='case_N/internal.vtu' />`.
+    // Take the block named "internal"; failing that, the only DataSet there is.
+    let datasets = tags(&text, "DataSet");
+    let chosen = datasets
+        .iter()
+        .find(|t| xml_attr(t, "name").as_deref() == Some("internal"))
+        .or(if datasets.len() == 1 {
+            datasets.first()
+        } else {
+            None
+        })
+        .ok_or_else(|| {
+            bad(format!(
+                "no DataSet named 'internal' among its {} DataSet entries",
+                datasets.len()
+            ))
+        })?;
+    let file = xml_attr(chosen, "file")
+        .ok_or_else(|| bad("the internal DataSet has no file= attribute".into()))?;
+    let dataset = path.parent().unwrap_or(Path::new("")).join(file);
+    Ok((dataset, time_value(&text)))
+}
+
+/// The insides of the opening tags `<name ...>` in an XML text.
+fn tags<'a>(text: &'a str, name: &str) -> Vec<&'a str> {
+    let open = format!("<{name}");
+    text.match_indices(open.as_str())
+        .filter_map(|(i, _)| {
+            let rest = &text[i + open.len()..];
+            let next = rest.chars().next()?;
+            if !(next.is_whitespace() || next == '>' || next == '/') {
+                return None;
+            }
+            let end = rest.find('>')?;
+            Some(&rest[..end])
+        })
+        .collect()
+}
+
+/// Value of attribute `name` in the inside of a tag (single or double quotes).
+fn xml_attr(tag: &str, name: &str) -> Option<String> {
+    let mut search = 0;
+    while let Some(pos) = tag[search..].find(name) {
+        let at = search + pos;
+        search = at + name.len();
+        let before_ok = at == 0 || tag[..at].ends_with(|c: char| c.is_whitespace());
+        let rest = tag[at + name.len()..].trim_start();
+        if !before_ok || !rest.starts_with('=') {
+            continue;
+        }
+        let rest = rest[1..].trim_start();
+        let quote = rest.chars().next()?;
+        if quote != '\'' && quote != '"' {
+            return None;
+        }
+        let end = rest[1..].find(quote)?;
+        return Some(rest[1..1 + end].to_string());
+    }
+    None
+}
+
+fn xml_root_type(text: &str) -> Option<String> {
+    tags(text, "VTKFile")
+        .first()
+        .and_then(|t| xml_attr(t, "type"))
+}
+
+/// Time of an XML export: foamToVTK's header comment `<!-- ... time='357' ... -->`,
+/// else an ascii `TimeValue` FieldData array.
+fn time_value(text: &str) -> Option<f64> {
+    if let Some(start) = text.find("<!--") {
+        if let Some(len) = text[start..].find("-->") {
+            if let Some(t) =
+                xml_attr(&text[start + 4..start + len], "time").and_then(|s| s.trim().parse().ok())
+            {
+                return Some(t);
+            }
+        }
+    }
+    let at = text
+        .find("Name='TimeValue'")
+        .or_else(|| text.find("Name=\"TimeValue\""))?;
+    let tag_end = at + text[at..].find('>')?;
+    let tag = &text[..tag_end];
+    if !tag[tag.rfind("<DataArray")?..].contains("ascii") {
+        return None;
+    }
+    let body = &text[tag_end + 1..];
+    body[..body.find('<')?].trim().parse().ok()
+}
+
+fn load_grid(path: &Path) -> Result<Grid> {
+    let parse_err = |e: vtkio::Error| OpenFoamError::Parse {
+        path: path.to_path_buf(),
+        problem: e.to_string(),
+    };
+    let bytes = read_bytes(path)?;
+    let (vtk, time) = if extension(path) == "vtk" {
+        let (cleaned, time) = strip_legacy_field_data(&bytes);
+        (Vtk::parse_legacy_be(&cleaned[..]).map_err(parse_err)?, time)
+    } else {
+        let text = String::from_utf8_lossy(&bytes);
+        match xml_root_type(&text) {
+            Some(t) if t == "UnstructuredGrid" => {}
+            Some(t) => {
+                return Err(OpenFoamError::WrongKind {
+                    path: path.to_path_buf(),
+                    found: format!("a VTK {t} dataset"),
+                })
+            }
+            None => {
+                return Err(OpenFoamError::UnsupportedFile {
+                    path: path.to_path_buf(),
+                })
+            }
+        }
+        let time = time_value(&text);
+        (Vtk::parse_xml(&bytes[..]).map_err(parse_err)?, time)
+    };
+    let pieces = match vtk.data {
+        DataSet::UnstructuredGrid { pieces, .. } => pieces,
+        other => {
+            let found = match other {
+                DataSet::ImageData { .. } => "an ImageData (structured points) dataset",
+                DataSet::StructuredGrid { .. } => "a StructuredGrid dataset",
+                DataSet::RectilinearGrid { .. } => "a RectilinearGrid dataset",
+                DataSet::PolyData { .. } => "a PolyData dataset",
+                DataSet::Field { .. } => "only a FIELD block",
+                DataSet::UnstructuredGrid { .. } => unreachable!(),
+            };
+            return Err(OpenFoamError::WrongKind {
+                path: path.to_path_buf(),
+                found: found.into(),
+            });
+        }
+    };
+    if pieces.len() != 1 {
+        return Err(OpenFoamError::BadMesh {
+            path: path.to_path_buf(),
+            problem: format!(
+                "{} pieces in the grid; a serial foamToVTK export has exactly one",
+                pieces.len()
+            ),
+        });
+    }
+    let piece: UnstructuredGridPiece = pieces
+        .into_iter()
+        .next()
+        .expect("one piece")
+        .into_loaded_piece_data(Some(path))
+        .map_err(|e| parse_err(vtkio::Error::Load(e)))?;
+    grid_from_piece(path, piece, time)
+}
+
+fn grid_from_piece(path: &Path, piece: UnstructuredGridPiece, time: Option<f64>) -> Result<Grid> {
+    let bad = |problem: String| OpenFoamError::BadMesh {
+        path: path.to_path_buf(),
+        problem,
+    };
+    let coords: Vec<f64> = piece
+        .points
+        .cast_into::<f64>()
+        .ok_or_else(|| bad("point coordinates are not numbers".into()))?;
+    if !coords.len().is_multiple_of(3) {
+        return Err(bad(format!(
+            "{} point coordinates, not a multiple of 3",
+            coords.len()
+        )));
+    }
+    let points: Vec<[f64; 3]> = coords.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    if let Some(i) = points.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+        return Err(bad(format!("point {i} has non-finite coordinates")));
+    }
+    let types = piece.cells.types;
+    let num_cells = types.len();
+    let (connectivity, offsets) = piece.cells.cell_verts.into_xml();
+    // offsets give the end of each cell; some files carry a leading zero.
+    let offsets: Vec<usize> = if offsets.len() == num_cells + 1 && offsets.first() == Some(&0) {
+        offsets[1..].iter().map(|&o| o as usize).collect()
+    } else {
+        offsets.iter().map(|&o| o as usize).collect()
+    };
+    if offsets.len() != num_cells || offsets.last().copied().unwrap_or(0) > connectivity.len() {
+        return Err(bad(format!(
+            "cell connectivity does not match the {num_cells} cell types"
+        )));
+    }
+    let mut cells = Vec::with_capacity(num_cells);
+    let mut start = 0;
+    for (kind, &end) in types.into_iter().zip(&offsets) {
+        if end < start {
+            return Err(bad("cell offsets decrease".into()));
+        }
+        cells.push((
+            kind,
+            connectivity[start..end]
+                .iter()
+                .map(|&v| v as usize)
+                .collect(),
+        ));
+        start = end;
+    }
+
+    let mut cell_data = HashMap::new();
+    let mut insert = |name: &str, ncomp: u32, data: &vtkio::model::IOBuffer| -> Result<()> {
+        let values = data
+            .cast_into::<f64>()
+            .ok_or_else(|| OpenFoamError::BadField {
+                path: path.to_path_buf(),
+                field: name.into(),
+                problem: "is not numeric".into(),
+            })?;
+        cell_data.insert(name.to_string(), (ncomp as usize, values));
+        Ok(())
+    };
+    for attr in &piece.data.cell {
+        match attr {
+            Attribute::DataArray(a) => insert(&a.name, a.elem.num_comp(), &a.data)?,
+            // Legacy files carry the cell fields as arrays of a FIELD block.
+            Attribute::Field { data_array, .. } => {
+                for a in data_array {
+                    insert(&a.name, a.elem, &a.data)?;
+                }
+            }
+        }
+    }
+    Ok(Grid {
+        points,
+        num_cells,
+        cells,
+        cell_data,
+        time,
+    })
+}
+
+/// foamToVTK's legacy files put a dataset-level `FIELD FieldData 1` block
+/// (holding `TimeValue`) between `DATASET UNSTRUCTURED_GRID` and `POINTS`.
+/// vtkio (0.6 and 0.7) cannot parse a FIELD block in that place, so it is cut
+/// out here before parsing; its TimeValue (ascii text, or a big-endian binary
+/// float/double) is returned. Files without such a block pass unchanged.
+fn strip_legacy_field_data(bytes: &[u8]) -> (Vec<u8>, Option<f64>) {
+    let find = |hay: &[u8], needle: &[u8], from: usize| -> Option<usize> {
+        hay.get(from..)?
+            .windows(needle.len())
+            .position(|w| w == needle)
+            .map(|p| p + from)
+    };
+    let Some(points) = find(bytes, b"\nPOINTS ", 0) else {
+        return (bytes.to_vec(), None);
+    };
+    let Some(field) = find(&bytes[..points], b"\nFIELD ", 0) else {
+        return (bytes.to_vec(), None);
+    };
+    let binary = find(&bytes[..field], b"\nBINARY", 0).is_some();
+    let mut time = None;
+    if let Some(tv) = find(&bytes[..points], b"TimeValue ", field) {
+        if let Some(eol) = find(&bytes[..points], b"\n", tv) {
+            let header = String::from_utf8_lossy(&bytes[tv..eol]);
+            let kind = header.split_whitespace().nth(3).unwrap_or("");
+            let data = &bytes[eol + 1..points];
+            time = if binary {
+                match kind {
+                    "float" if data.len() >= 4 => {
+                        Some(f32::from_be_bytes(data[..4].try_into().unwrap()) as f64)
+                    }
+                    "double" if data.len() >= 8 => {
+                        Some(f64::from_be_bytes(data[..8].try_into().unwrap()))
+                    }
+                    _ => None,
+                }
+            } else {
+                String::from_utf8_lossy(data)
+                    .split_whitespace()
+                    .next()
+                    .and_then(|s| s.parse().ok())
+            };
+        }
+    }
+    let mut out = Vec::with_capacity(bytes.len());
+    out.extend_from_slice(&bytes[..field]);
+    out.extend_from_slice(&bytes[points..]);
+    (out, time)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn xml_attributes_with_either_quote() {
+        let tag = " name='internal' file=\"case_12/internal.vtu\" ";
+        assert_eq!(xml_attr(tag, "name").as_deref(), Some("internal"));
+        assert_eq!(
+            xml_attr(tag, "file").as_deref(),
+            Some("case_12/internal.vtu")
+        );
+        assert_eq!(xml_attr(tag, "filex"), None);
+        // an attribute name that ends another one is not matched
+        assert_eq!(xml_attr(" basename='a'", "name"), None);
+    }
+
+    #[test]
+    fn time_from_header_comment_or_field_data() {
+        let a = "<?xml version='1.0'?>\n<!-- case='c' time='357' index='357' -->\n<VTKFile type='UnstructuredGrid'>";
+        assert_eq!(time_value(a), Some(357.0));
+        let b = "<VTKFile><FieldData><DataArray type='Float32' Name='TimeValue' NumberOfTuples='1' format='ascii'>\n244\n</DataArray>";
+        assert_eq!(time_value(b), Some(244.0));
+        let c = "<VTKFile><FieldData><DataArray type='Float32' Name='TimeValue' format='binary'>BAAAAAAAAAAAAHRD</DataArray>";
+        assert_eq!(time_value(c), None);
+    }
+
+    #[test]
+    fn legacy_field_block_is_cut_before_points() {
+        let ascii = b"# vtk DataFile Version 2.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nFIELD FieldData 1\nTimeValue 1 1 float\n357\n\nPOINTS 1 float\n0 0 0\n";
+        let (out, t) = strip_legacy_field_data(ascii);
+        assert_eq!(t, Some(357.0));
+        assert_eq!(
+            out,
+            b"# vtk DataFile Version 2.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 1 float\n0 0 0\n".to_vec()
+        );
+        let mut binary = b"# vtk DataFile Version 2.0\nt\nBINARY\nDATASET UNSTRUCTURED_GRID\nFIELD FieldData 1\nTimeValue 1 1 float\n".to_vec();
+        binary.extend_from_slice(&244.0f32.to_be_bytes());
+        binary.extend_from_slice(b"\n\nPOINTS 1 float\n");
+        assert_eq!(strip_legacy_field_data(&binary).1, Some(244.0));
+        let plain = b"# vtk DataFile Version 2.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 1 float\n0 0 0\n";
+        assert_eq!(strip_legacy_field_data(plain), (plain.to_vec(), None));
+    }
+
+    /// The vertex fallback reproduces exact volumes and centroids of simple cells.
+    #[test]
+    fn geometric_fallback_on_unit_hex_and_wedge() {
+        let points = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 2.0],
+            [1.0, 0.0, 2.0],
+            [1.0, 1.0, 2.0],
+            [0.0, 1.0, 2.0],
+        ];
+        let grid = Grid {
+            points,
+            num_cells: 2,
+            cells: vec![
+                (CellType::Hexahedron, (0..8).collect()),
+                // triangular prism: triangle (0,1,3) extruded to (4,5,7)
+                (CellType::Wedge, vec![0, 1, 3, 4, 5, 7]),
+            ],
+            cell_data: HashMap::new(),
+            time: None,
+        };
+        let (c, v) = grid
+            .geometric_centres_and_volumes(Path::new("x.vtu"))
+            .unwrap();
+        assert!((v[0] - 2.0).abs() < 1e-12, "{v:?}");
+        assert!((v[1] - 1.0).abs() < 1e-12, "{v:?}");
+        for (got, want) in c[0].iter().zip([0.5, 0.5, 1.0]) {
+            assert!((got - want).abs() < 1e-12, "{c:?}");
+        }
+        for (got, want) in c[1].iter().zip([1.0 / 3.0, 1.0 / 3.0, 1.0]) {
+            assert!((got - want).abs() < 1e-12, "{c:?}");
+        }
+    }
+
+    #[test]
+    fn out_of_range_sample_is_refused_before_reading() {
+        for r in [-0.1, 1.5, f64::NAN] {
+            let e = read_turbulence(
+                Path::new("nowhere.vtm"),
+                &SampleSpec::Radial { r_over_r: r },
+            )
+            .unwrap_err();
+            assert!(matches!(e, OpenFoamError::SampleOutOfRange { .. }), "{e}");
+            assert!(e.to_string().contains("nowhere.vtm"), "{e}");
+        }
+    }
+}

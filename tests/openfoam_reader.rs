@@ -1,0 +1,568 @@
+//! Integration tests of `sootpath::openfoam` against real OpenFOAM v1912
+//! exports committed in `tests/data/openfoam/` (see its README.md).
+//!
+//! The reference values are computed here independently of the reader: from
+//! OpenFOAM's own ascii field files of the same run (`foam/C`, `foam/V`,
+//! `foam/k`, `foam/epsilon`, double precision), and by decoding the base64
+//! XML of the `.vtu` with a small decoder in this file.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use sootpath::openfoam::{read_turbulence, OpenFoamError, SampleSpec};
+
+const TURBULENT_RUNS: [&str; 4] = [
+    "pipe_v0.5_T293.15",
+    "pipe_v2_T293.15",
+    "pipe_v3_T293.15",
+    "pipe_v2_T773.15",
+];
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/openfoam")
+}
+
+/// The single file with extension `ext` in `dir`.
+fn only_file(dir: &Path, ext: &str) -> PathBuf {
+    let found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some(ext))
+        .collect();
+    assert_eq!(
+        found.len(),
+        1,
+        "expected one .{ext} in {}: {found:?}",
+        dir.display()
+    );
+    found.into_iter().next().unwrap()
+}
+
+fn vtm_of(run: &str) -> PathBuf {
+    only_file(&data().join(run).join("VTK"), "vtm")
+}
+
+fn result_json(run: &str) -> serde_json::Value {
+    let p = data().join(run).join("result.json");
+    serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
+}
+
+/// OpenFOAM ascii field file: the `internalField nonuniform List<...> N ( ... )`
+/// entries, each with `ncomp` components.
+fn foam_field(run: &str, name: &str, ncomp: usize) -> Vec<Vec<f64>> {
+    let p = data().join(run).join("foam").join(name);
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let at = text.find("internalField").expect("internalField");
+    let rest = &text[at..];
+    assert!(rest.starts_with("internalField   nonuniform") || rest.contains("nonuniform List"));
+    let after_type = &rest[rest.find('>').unwrap() + 1..];
+    let open = after_type.find('(').unwrap();
+    let n: usize = after_type[..open].trim().parse().unwrap();
+    let body = after_type[open + 1..].replace(['(', ')'], " ");
+    let vals: Vec<f64> = body
+        .split_whitespace()
+        .take(n * ncomp)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    assert_eq!(vals.len(), n * ncomp);
+    vals.chunks(ncomp).map(|c| c.to_vec()).collect()
+}
+
+fn foam_scalar(run: &str, name: &str) -> Vec<f64> {
+    foam_field(run, name, 1).into_iter().map(|v| v[0]).collect()
+}
+
+fn radius(c: &[f64]) -> f64 {
+    c[1].hypot(c[2])
+}
+
+/// Minimal base64 (RFC 4648, with padding) decoder.
+fn base64_decode(s: &str) -> Vec<u8> {
+    let val = |c: u8| -> u32 {
+        match c {
+            b'A'..=b'Z' => (c - b'A') as u32,
+            b'a'..=b'z' => (c - b'a' + 26) as u32,
+            b'0'..=b'9' => (c - b'0' + 52) as u32,
+            b'+' => 62,
+            b'/' => 63,
+            _ => panic!("bad base64 {c}"),
+        }
+    };
+    let clean: Vec<u8> = s.bytes().filter(|b| !b.is_ascii_whitespace()).collect();
+    let mut out = Vec::new();
+    for chunk in clean.chunks(4) {
+        let pad = chunk.iter().filter(|&&b| b == b'=').count();
+        let mut n = 0u32;
+        for &b in chunk {
+            n = (n << 6) | if b == b'=' { 0 } else { val(b) };
+        }
+        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&bytes[..3 - pad]);
+    }
+    out
+}
+
+/// A Float32 cell array of a foamToVTK binary .vtu (UInt64 header, inline base64).
+fn vtu_binary_f32(vtu: &Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(vtu).unwrap();
+    assert!(text.contains("header_type='UInt64'"));
+    let tag = format!("Name='{name}'");
+    let at = text
+        .find(&tag)
+        .unwrap_or_else(|| panic!("no {name} in {}", vtu.display()));
+    let start = at + text[at..].find('>').unwrap() + 1;
+    let end = start + text[start..].find('<').unwrap();
+    let raw = base64_decode(&text[start..end]);
+    let len = u64::from_le_bytes(raw[..8].try_into().unwrap()) as usize;
+    raw[8..8 + len]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().unwrap()) as f64)
+        .collect()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(a.abs())
+}
+
+#[test]
+fn centreline_matches_openfoam_fields() {
+    for run in TURBULENT_RUNS {
+        let vtm = vtm_of(run);
+        let t = read_turbulence(&vtm, &SampleSpec::Radial { r_over_r: 0.0 }).unwrap();
+        let c = foam_field(run, "C", 3);
+        let k = foam_scalar(run, "k");
+        let eps = foam_scalar(run, "epsilon");
+        let r_min = c.iter().map(|c| radius(c)).fold(f64::INFINITY, f64::min);
+        let cell = t.cell.expect("point sample names its cell");
+        assert!(
+            close(radius(&c[cell]), r_min, 1e-6),
+            "{run}: cell {cell} is not nearest the axis"
+        );
+        assert!(
+            close(t.k_m2_s2, k[cell], 1e-6),
+            "{run}: k {} vs {}",
+            t.k_m2_s2,
+            k[cell]
+        );
+        assert!(
+            close(t.epsilon_m2_s3, eps[cell], 1e-6),
+            "{run}: eps {} vs {}",
+            t.epsilon_m2_s3,
+            eps[cell]
+        );
+        let centre = t.cell_centre_m.unwrap();
+        for d in 0..3 {
+            assert!(
+                (centre[d] - c[cell][d]).abs() < 1e-8,
+                "{run}: centre {centre:?} vs {:?}",
+                c[cell]
+            );
+        }
+        assert!(
+            (t.pipe_radius_m - 0.06).abs() < 1e-7,
+            "{run}: R = {}",
+            t.pipe_radius_m
+        );
+        assert!(close(t.cell_r_over_r.unwrap(), r_min / 0.06, 1e-5));
+        // the run's own check (python, from the same .vtu) found the same centreline values
+        let res = result_json(run);
+        assert!(
+            close(
+                t.k_m2_s2,
+                res["centreline_k_m2_s2"].as_f64().unwrap(),
+                1e-12
+            ),
+            "{run}"
+        );
+        assert!(close(
+            t.epsilon_m2_s3,
+            res["centreline_epsilon_m2_s3"].as_f64().unwrap(),
+            1e-12
+        ));
+        assert_eq!(
+            t.time,
+            Some(res["iterations"].as_f64().unwrap()),
+            "{run}: time"
+        );
+        assert_eq!(t.file, vtm);
+        assert_eq!(t.dataset.file_name().unwrap(), "internal.vtu");
+        assert!(t.sample.contains("r/R = 0.000"), "{}", t.sample);
+    }
+}
+
+#[test]
+fn radial_samples_pick_the_nearest_cell_centre() {
+    let run = "pipe_v2_T293.15";
+    let c = foam_field(run, "C", 3);
+    let k = foam_scalar(run, "k");
+    let eps = foam_scalar(run, "epsilon");
+    let big_r = 0.06;
+    for r_over_r in [0.0, 0.25, 0.5, 0.8, 0.97, 1.0] {
+        let t = read_turbulence(&vtm_of(run), &SampleSpec::Radial { r_over_r }).unwrap();
+        let want_dr = c
+            .iter()
+            .map(|c| (radius(c) - r_over_r * big_r).abs())
+            .fold(f64::INFINITY, f64::min);
+        let cell = t.cell.unwrap();
+        let got_dr = (radius(&c[cell]) - r_over_r * big_r).abs();
+        assert!(
+            (got_dr - want_dr).abs() < 1e-8,
+            "r/R {r_over_r}: cell {cell} off by {got_dr} vs {want_dr}"
+        );
+        assert!(close(t.k_m2_s2, k[cell], 1e-6));
+        assert!(close(t.epsilon_m2_s3, eps[cell], 1e-6));
+    }
+    // the profile is physical: epsilon rises towards the wall, k is larger near the wall
+    let axis = read_turbulence(&vtm_of(run), &SampleSpec::Radial { r_over_r: 0.0 }).unwrap();
+    let wall = read_turbulence(&vtm_of(run), &SampleSpec::Radial { r_over_r: 1.0 }).unwrap();
+    assert!(wall.epsilon_m2_s3 > 10.0 * axis.epsilon_m2_s3);
+    assert!(wall.k_m2_s2 > axis.k_m2_s2);
+    assert!(wall.cell_r_over_r.unwrap() > 0.8 && wall.cell_r_over_r.unwrap() < 1.0);
+}
+
+#[test]
+fn average_is_volume_weighted() {
+    for run in TURBULENT_RUNS {
+        let v = foam_scalar(run, "V");
+        let k = foam_scalar(run, "k");
+        let eps = foam_scalar(run, "epsilon");
+        let total: f64 = v.iter().sum();
+        let k_avg: f64 = k.iter().zip(&v).map(|(a, w)| a * w).sum::<f64>() / total;
+        let e_avg: f64 = eps.iter().zip(&v).map(|(a, w)| a * w).sum::<f64>() / total;
+        let t = read_turbulence(&vtm_of(run), &SampleSpec::Average).unwrap();
+        assert!(
+            close(t.k_m2_s2, k_avg, 1e-5),
+            "{run}: {} vs {k_avg}",
+            t.k_m2_s2
+        );
+        assert!(
+            close(t.epsilon_m2_s3, e_avg, 1e-5),
+            "{run}: {} vs {e_avg}",
+            t.epsilon_m2_s3
+        );
+        assert_eq!(t.cell, None);
+        assert!(t.sample.contains("volume-weighted"));
+        // a plain (unweighted) mean is measurably different: weighting matters
+        let plain = k.iter().sum::<f64>() / k.len() as f64;
+        assert!(!close(plain, k_avg, 1e-2), "{run}");
+    }
+}
+
+#[test]
+fn binary_vtu_values_are_exactly_the_decoded_float32() {
+    let run = "pipe_v3_T293.15";
+    let vtm = vtm_of(run);
+    let t = read_turbulence(&vtm, &SampleSpec::Radial { r_over_r: 0.5 }).unwrap();
+    let k = vtu_binary_f32(&t.dataset, "k");
+    let eps = vtu_binary_f32(&t.dataset, "epsilon");
+    let cell = t.cell.unwrap();
+    assert_eq!(t.k_m2_s2, k[cell]);
+    assert_eq!(t.epsilon_m2_s3, eps[cell]);
+    // and the export agrees with OpenFOAM's own double-precision fields
+    for (a, b) in k.iter().zip(foam_scalar(run, "k")) {
+        assert!(close(*a, b, 1e-6));
+    }
+}
+
+#[test]
+fn all_export_formats_give_the_same_sample() {
+    let run = data().join("pipe_v2_T293.15");
+    let spec = SampleSpec::Radial { r_over_r: 0.5 };
+    let reference = read_turbulence(&vtm_of("pipe_v2_T293.15"), &spec).unwrap();
+    let vtu = reference.dataset.clone();
+    let others = [
+        vtu.clone(),
+        only_file(&run.join("xml-ascii"), "vtm"),
+        only_file(&run.join("legacy-ascii"), "vtk"),
+        only_file(&run.join("legacy-binary"), "vtk"),
+    ];
+    for p in others {
+        let t = read_turbulence(&p, &spec).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert_eq!(t.file, p);
+        assert_eq!(t.cell, reference.cell, "{}", p.display());
+        assert!(close(t.k_m2_s2, reference.k_m2_s2, 1e-5), "{}", p.display());
+        assert!(
+            close(t.epsilon_m2_s3, reference.epsilon_m2_s3, 1e-5),
+            "{}",
+            p.display()
+        );
+        assert_eq!(t.time, Some(357.0), "{}", p.display());
+        assert!(close(t.pipe_radius_m, reference.pipe_radius_m, 1e-6));
+    }
+    let t = read_turbulence(&vtu, &spec).unwrap();
+    assert_eq!(t.dataset, vtu);
+}
+
+#[test]
+fn missing_file_is_an_error_naming_it() {
+    let p = data().join("no_such_run.vtm");
+    let e = read_turbulence(&p, &SampleSpec::Average).unwrap_err();
+    assert!(matches!(e, OpenFoamError::Missing { .. }), "{e:?}");
+    assert!(e.to_string().contains("no_such_run.vtm"), "{e}");
+    // a .vtm whose internal block is gone names the missing .vtu
+    let dir = tempfile::tempdir().unwrap();
+    let vtm = dir.path().join("x.vtm");
+    std::fs::copy(vtm_of("pipe_v2_T293.15"), &vtm).unwrap();
+    let e = read_turbulence(&vtm, &SampleSpec::Average).unwrap_err();
+    assert!(matches!(e, OpenFoamError::Missing { .. }), "{e:?}");
+    assert!(e.to_string().contains("internal.vtu"), "{e}");
+}
+
+#[test]
+fn laminar_export_has_no_k_and_says_so() {
+    let run = "pipe_v0.15_T293.15";
+    assert_eq!(result_json(run)["regime"], "laminar");
+    let e = read_turbulence(&vtm_of(run), &SampleSpec::Radial { r_over_r: 0.0 }).unwrap_err();
+    match &e {
+        OpenFoamError::MissingField { field, .. } => assert_eq!(field, "k"),
+        other => panic!("expected MissingField, got {other:?}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.contains("'k'") && msg.contains("internal.vtu") && msg.contains("laminar"),
+        "{msg}"
+    );
+}
+
+/// The ascii XML export of pipe_v2_T293.15, edited by `edit`, written to a temp dir.
+fn edited_ascii_vtu(edit: impl Fn(String) -> String) -> (tempfile::TempDir, PathBuf) {
+    let src_dir = data().join("pipe_v2_T293.15/xml-ascii");
+    let vtm = only_file(&src_dir, "vtm");
+    let vtu = src_dir.join(vtm.file_stem().unwrap()).join("internal.vtu");
+    let text = std::fs::read_to_string(vtu).unwrap();
+    assert!(text.contains("format='ascii'"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("internal.vtu");
+    std::fs::write(&out, edit(text)).unwrap();
+    (dir, out)
+}
+
+/// Replace the first value of the ascii cell array `name`.
+fn replace_first_value(text: String, name: &str, value: &str) -> String {
+    let at = text.find(&format!("Name='{name}'")).unwrap();
+    let start = at + text[at..].find('>').unwrap() + 1;
+    let body = &text[start..];
+    let first_start = body.find(|c: char| !c.is_whitespace()).unwrap();
+    let first_len = body[first_start..].find(char::is_whitespace).unwrap();
+    format!(
+        "{}{}{}",
+        &text[..start + first_start],
+        value,
+        &text[start + first_start + first_len..]
+    )
+}
+
+#[test]
+fn export_without_epsilon_names_epsilon() {
+    let (_d, p) = edited_ascii_vtu(|t| t.replace("Name='epsilon'", "Name='notEpsilon'"));
+    let e = read_turbulence(&p, &SampleSpec::Average).unwrap_err();
+    match &e {
+        OpenFoamError::MissingField { field, .. } => assert_eq!(field, "epsilon"),
+        other => panic!("expected MissingField, got {other:?}"),
+    }
+    assert!(e.to_string().contains("'epsilon'"), "{e}");
+}
+
+#[test]
+fn negative_or_non_finite_values_are_refused() {
+    // the unedited ascii file reads fine
+    let (_d0, ok) = edited_ascii_vtu(|t| t);
+    assert!(read_turbulence(&ok, &SampleSpec::Average).is_ok());
+    for (field, value) in [
+        ("k", "-1e-3"),
+        ("epsilon", "-2.5"),
+        ("k", "nan"),
+        ("epsilon", "inf"),
+    ] {
+        let (_d, p) = edited_ascii_vtu(|t| replace_first_value(t, field, value));
+        // even a sample elsewhere refuses a file with a bad value anywhere
+        let e = read_turbulence(&p, &SampleSpec::Radial { r_over_r: 1.0 }).unwrap_err();
+        match &e {
+            OpenFoamError::BadValue { field: f, cell, .. } => {
+                assert_eq!(f, field);
+                assert_eq!(*cell, 0);
+            }
+            other => panic!("{field} = {value}: expected BadValue, got {other:?}"),
+        }
+        assert!(e.to_string().contains("internal.vtu"), "{e}");
+    }
+}
+
+#[test]
+fn sample_outside_zero_one_is_refused() {
+    for r in [-0.01, 1.01, 2.0] {
+        let e = read_turbulence(
+            &vtm_of("pipe_v2_T293.15"),
+            &SampleSpec::Radial { r_over_r: r },
+        )
+        .unwrap_err();
+        assert!(matches!(e, OpenFoamError::SampleOutOfRange { .. }), "{e:?}");
+        assert!(e.to_string().contains("outside [0, 1]"), "{e}");
+    }
+}
+
+#[test]
+fn sample_outside_an_annular_mesh_is_refused() {
+    // Shift every point by +0.03 m in y: the mesh then spans r = 0.03 .. 0.09 m
+    // about the x axis, so the axis (r/R = 0) lies outside it.
+    let (_d, p) = edited_ascii_vtu(|t| {
+        let at = t.find("Name='Points'").unwrap();
+        let start = at + t[at..].find('>').unwrap() + 1;
+        let end = start + t[start..].find('<').unwrap();
+        let shifted: Vec<String> = t[start..end]
+            .split_whitespace()
+            .enumerate()
+            .map(|(i, s)| {
+                let v: f64 = s.parse().unwrap();
+                format!("{}", if i % 3 == 1 { v + 0.03 } else { v })
+            })
+            .collect();
+        format!("{}\n{}\n{}", &t[..start], shifted.join(" "), &t[end..])
+    });
+    let e = read_turbulence(&p, &SampleSpec::Radial { r_over_r: 0.0 }).unwrap_err();
+    assert!(matches!(e, OpenFoamError::OutsideMesh { .. }), "{e:?}");
+    assert!(e.to_string().contains("outside the mesh"), "{e}");
+    // a position inside the annulus still samples
+    assert!(read_turbulence(&p, &SampleSpec::Radial { r_over_r: 0.8 }).is_ok());
+}
+
+#[test]
+fn polydata_is_the_wrong_kind() {
+    let vtp = data().join("pipe_v2_T293.15/boundary/pipeWall.vtp");
+    let e = read_turbulence(&vtp, &SampleSpec::Average).unwrap_err();
+    assert!(matches!(e, OpenFoamError::WrongKind { .. }), "{e:?}");
+    assert!(
+        e.to_string().contains("PolyData") && e.to_string().contains("pipeWall.vtp"),
+        "{e}"
+    );
+    // also when the boundary patch is disguised as a .vtu
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("internal.vtu");
+    std::fs::copy(&vtp, &fake).unwrap();
+    let e = read_turbulence(&fake, &SampleSpec::Average).unwrap_err();
+    assert!(matches!(e, OpenFoamError::WrongKind { .. }), "{e:?}");
+}
+
+#[test]
+fn legacy_vtk_reads_despite_its_field_data_block() {
+    let run = data().join("pipe_v2_T293.15");
+    for sub in ["legacy-ascii", "legacy-binary"] {
+        let p = only_file(&run.join(sub), "vtk");
+        // the file really carries the dataset-level FIELD block before POINTS
+        let bytes = std::fs::read(&p).unwrap();
+        let head = String::from_utf8_lossy(&bytes[..200.min(bytes.len())]).to_string();
+        assert!(
+            head.contains("FIELD FieldData 1") && head.contains("TimeValue"),
+            "{head}"
+        );
+        let t = read_turbulence(&p, &SampleSpec::Radial { r_over_r: 0.0 }).unwrap();
+        let k = foam_scalar("pipe_v2_T293.15", "k");
+        assert!(close(t.k_m2_s2, k[t.cell.unwrap()], 1e-5), "{sub}");
+        assert_eq!(t.dataset, p);
+        assert_eq!(t.time, Some(357.0));
+    }
+}
+
+#[test]
+fn vtm_without_internal_block_is_a_bad_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.vtm");
+    std::fs::write(
+        &p,
+        "<?xml version='1.0'?>\n<VTKFile type='vtkMultiBlockDataSet' version='1.0'>\n<vtkMultiBlockDataSet>\n\
+         <DataSet name='a' file='a.vtp'/>\n<DataSet name='b' file='b.vtp'/>\n</vtkMultiBlockDataSet>\n</VTKFile>\n",
+    )
+    .unwrap();
+    let e = read_turbulence(&p, &SampleSpec::Average).unwrap_err();
+    assert!(matches!(e, OpenFoamError::BadIndex { .. }), "{e:?}");
+    assert!(
+        e.to_string().contains("bad.vtm") && e.to_string().contains("internal"),
+        "{e}"
+    );
+}
+
+fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .map(|paths| std::env::split_paths(&paths).any(|d| d.join(program).is_file()))
+        .unwrap_or(false)
+}
+
+/// The whole chain: OpenFOAM run -> result.json checks -> sootpath run with the
+/// openfoam turbulence source. Needs OpenFOAM (v1912) installed; in CI it must be.
+#[test]
+fn openfoam_chain() {
+    if !on_path("simpleFoam") {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            panic!("OpenFOAM (simpleFoam) is not on PATH, and CI=true requires the OpenFOAM chain test to run");
+        }
+        eprintln!("\n*** SKIPPED: OpenFOAM not installed (simpleFoam not on PATH); openfoam_chain did not run ***\n");
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("pipe_v2");
+    let mut cmd = Command::new("bash");
+    cmd.current_dir(root)
+        .arg("cases/openfoam/run.sh")
+        .args(["--velocity", "2", "--temperature-k", "293.15", "--out"])
+        .arg(&case);
+    if std::env::var_os("WM_PROJECT_DIR").is_none() {
+        cmd.env("WM_PROJECT_DIR", "/usr/share/openfoam");
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "run.sh failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let res: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(case.join("result.json")).unwrap()).unwrap();
+    assert_eq!(res["ok"], true, "{res}");
+    assert_eq!(res["regime"], "turbulent");
+    let re = res["reynolds"].as_f64().unwrap();
+    assert!((re - 15935.6).abs() < 1.0, "Re = {re}");
+    let f = res["friction_factor_darcy"].as_f64().unwrap();
+    let blasius = 0.316 * re.powf(-0.25);
+    assert!(
+        (f / blasius - 1.0).abs() < 0.10,
+        "f = {f}, Blasius {blasius}"
+    );
+    let vtm = PathBuf::from(res["vtm"].as_str().unwrap());
+    let t = read_turbulence(&vtm, &SampleSpec::Radial { r_over_r: 0.0 }).unwrap();
+    assert!(close(
+        t.k_m2_s2,
+        res["centreline_k_m2_s2"].as_f64().unwrap(),
+        1e-9
+    ));
+
+    let sim_out = tmp.path().join("sootpath_out");
+    let out = Command::new(env!("CARGO_BIN_EXE_sootpath"))
+        .current_dir(root)
+        .args(["run", "cases/paper/baseline.toml", "--out"])
+        .arg(&sim_out)
+        .args(["--set", "turbulence.source=\"openfoam\"", "--set"])
+        .arg(format!("turbulence.file=\"{}\"", vtm.display()))
+        .args([
+            "--set",
+            "particles.count=2000",
+            "--set",
+            "run.end_time_s=5e-5",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "sootpath run failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sim_out.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        summary["turbulence"]["source"], "openfoam",
+        "{}",
+        summary["turbulence"]
+    );
+}
