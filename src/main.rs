@@ -1,1 +1,209 @@
-fn main() {}
+//! The `sootpath` command line. Errors are printed as one paragraph and the
+//! process exits with status 2 (ARCHITECTURE: ripgrep's `main() -> ExitCode`).
+
+use clap::{Parser, Subcommand};
+use sootpath::config::Case;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// Particle-by-particle collision, agglomeration and growth of soot-like
+/// micro-particles (2-9 um) in a periodic box of turbulent gas (Ju, Bian & Wei 2020).
+#[derive(Parser)]
+#[command(name = "sootpath", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one case and write its results into a directory.
+    Run {
+        /// The case file (TOML; see cases/paper/baseline.toml).
+        case: PathBuf,
+        /// Output directory; refused if it exists and is not empty, unless --force.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override any case key by its dotted path, e.g. --set particles.count=10000.
+        /// May be given many times; values are TOML (bare words are taken as strings).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Seed of every random stream (overrides run.seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads; results do not depend on it (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Replace a non-empty output directory.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Print the gas and turbulence a case resolves to (k, epsilon, u', Kolmogorov
+    /// scales, T_L, Re) and the Stokes numbers of its particle size, without running it.
+    Turbulence {
+        /// The case file; without one, the paper's baseline case.
+        case: Option<PathBuf>,
+        /// Override any case key, e.g. --set turbulence.source=openfoam --set turbulence.file=pipe.vtm
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+const BASELINE: &str = include_str!("../cases/paper/baseline.toml");
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run {
+            case,
+            out,
+            set,
+            seed,
+            threads,
+            force,
+            quiet,
+        } => run(&case, &out, set, seed, threads, force, quiet),
+        Command::Turbulence { case, set, json } => turbulence(case.as_deref(), &set, json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn load(case: Option<&Path>, set: &[String]) -> Result<Case, String> {
+    match case {
+        Some(path) => Case::load(path, set),
+        None => Case::from_toml_str(BASELINE, "built-in cases/paper/baseline.toml", set),
+    }
+    .map_err(|e| e.to_string())
+}
+
+fn run(
+    case_path: &Path,
+    out: &Path,
+    mut set: Vec<String>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+    force: bool,
+    quiet: bool,
+) -> Result<(), String> {
+    if let Some(s) = seed {
+        set.push(format!("run.seed={s}"));
+    }
+    let case = load(Some(case_path), &set)?;
+    // Refuse a bad output directory before spending the run on it.
+    sootpath::output::check_target(out, force)?;
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        return Err("--threads must be at least 1".into());
+    }
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second Ctrl-C while the first is honoured kills the process as usual.
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, std::sync::atomic::Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let control = sootpath::run::RunControl {
+        threads,
+        progress: !quiet && case.particles.count as u64 * case.steps() > 2_000_000,
+        interrupt: Some(&interrupt),
+    };
+    let result = sootpath::run::run(&case, &control).map_err(|e| e.to_string())?;
+    for w in &result.resolved.warnings {
+        eprintln!("warning: {w}");
+    }
+    sootpath::output::write_run(out, &result, force)?;
+    if !quiet {
+        let s = sootpath::output::summary(&result);
+        eprintln!(
+            "{} steps, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} /m^3/s, f_a/f_c = {:.4}; \
+             d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
+            s["run"]["steps"],
+            s["counts"]["collisions"],
+            s["counts"]["agglomerations"],
+            s["counts"]["friction_collisions"],
+            s["frequencies"]["f_c_per_m3_s"].as_f64().unwrap_or(f64::NAN),
+            s["frequencies"]["f_a_over_f_c"].as_f64().unwrap_or(f64::NAN),
+            s["particles"]["d_min_m"].as_f64().unwrap_or(f64::NAN) * 1e6,
+            s["particles"]["d_max_m"].as_f64().unwrap_or(f64::NAN) * 1e6,
+            result.wall_time_s,
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), String> {
+    let case = load(case, set)?;
+    let r = sootpath::run::resolve(&case).map_err(|e| e.to_string())?;
+    let (g, t, s) = (&r.settings.gas, &r.turbulence, &r.stokes);
+    if json {
+        let v =
+            serde_json::json!({ "gas": g, "turbulence": t, "stokes": s, "warnings": r.warnings });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
+    println!("source                      {}", t.source);
+    if let Some(of) = &t.openfoam {
+        println!("openfoam sample             {of}");
+    }
+    println!("gas temperature             {:.2} K", g.temperature_k);
+    println!("gas density                 {:.5} kg/m^3", g.density_kg_m3);
+    println!(
+        "kinematic viscosity nu      {:.5e} m^2/s",
+        g.kinematic_viscosity_m2_s
+    );
+    println!(
+        "pipe Reynolds number        {:.0}{}",
+        t.reynolds_number,
+        if t.laminar { " (laminar)" } else { "" }
+    );
+    println!("k                           {:.5e} m^2/s^2", t.k_m2_s2);
+    println!(
+        "epsilon                     {:.5e} m^2/s^3",
+        t.epsilon_m2_s3
+    );
+    println!("u' = sqrt(2k/3)             {:.5e} m/s", t.u_rms_m_s);
+    println!(
+        "Kolmogorov length eta       {:.5e} m",
+        t.kolmogorov_length_m
+    );
+    println!("Kolmogorov time tau_eta     {:.5e} s", t.kolmogorov_time_s);
+    println!(
+        "Kolmogorov velocity v_eta   {:.5e} m/s",
+        t.kolmogorov_velocity_m_s
+    );
+    println!(
+        "Lagrangian time T_L         {:.5e} s (c_T = {})",
+        t.lagrangian_time_s, t.lagrangian_time_coefficient
+    );
+    println!("particle diameter           {:.3e} m", s.diameter_m);
+    println!("relaxation time tau_p       {:.5e} s", s.relaxation_time_s);
+    println!("Stk (paper eq. 12)          {:.5e}", s.paper_eq12);
+    println!("St_eta = tau_p/tau_eta      {:.5e}", s.kolmogorov);
+    println!("St_L = tau_p/T_L            {:.5e}", s.lagrangian);
+    for w in &r.warnings {
+        println!("warning: {w}");
+    }
+    Ok(())
+}

@@ -32,10 +32,18 @@ impl PeriodicBox {
         })
     }
 
-    /// The minimum-image vector from `a` to `b`.
+    /// The minimum-image vector from `a` to `b`, both inside the box.
     pub fn min_image(&self, a: &Vec3, b: &Vec3) -> Vec3 {
-        let l = self.edge;
-        (b - a).map(|c| c - l * (c / l).round())
+        let (l, half) = (self.edge, 0.5 * self.edge);
+        (b - a).map(|c| {
+            if c > half {
+                c - l
+            } else if c < -half {
+                c + l
+            } else {
+                c
+            }
+        })
     }
 }
 

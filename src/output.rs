@@ -1,0 +1,295 @@
+//! The files of a run directory (MODEL.md section 7), written into a temporary
+//! directory beside the target and renamed into place only when complete, so
+//! a crash or Ctrl-C never leaves a half-written result directory.
+
+use crate::lineage::Fate;
+use crate::run::RunResult;
+use serde::Serialize;
+use serde_json::json;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Refuses an existing non-empty directory unless `force`.
+pub fn check_target(dir: &Path, force: bool) -> Result<(), String> {
+    if let Ok(mut entries) = fs::read_dir(dir) {
+        if entries.next().is_some() && !force {
+            return Err(format!(
+                "output directory {} exists and is not empty: choose another --out or pass --force to replace it",
+                dir.display()
+            ));
+        }
+    } else if dir.exists() {
+        return Err(format!(
+            "output path {} exists and is not a directory",
+            dir.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Writes every output of `r` into `dir` atomically.
+pub fn write_run(dir: &Path, r: &RunResult, force: bool) -> Result<(), String> {
+    check_target(dir, force)?;
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    fs::create_dir_all(&parent).map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&tmp);
+    fs::create_dir(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let written = write_all(&tmp, r).and_then(|_| {
+        if dir.exists() {
+            fs::remove_dir_all(dir)
+                .map_err(|e| format!("cannot replace {}: {e}", dir.display()))?;
+        }
+        fs::rename(&tmp, dir)
+            .map_err(|e| format!("cannot move results into {}: {e}", dir.display()))
+    });
+    if written.is_err() {
+        let _ = fs::remove_dir_all(&tmp);
+    }
+    written
+}
+
+fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
+    write_json(&dir.join("summary.json"), &summary(r))?;
+    write_csv(&dir.join("timeseries.csv"), &r.samples)?;
+    write_csv(&dir.join("size_distribution.csv"), &size_rows(r))?;
+    write_csv(&dir.join("events.csv"), &event_rows(r))?;
+    write_csv(&dir.join("particles.csv"), &particle_rows(r))?;
+    write_csv(&dir.join("lineage.csv"), &lineage_rows(r))?;
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+    text.push('\n');
+    fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+    let file = fs::File::create(path).map_err(|e| err(&e))?;
+    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
+    for row in rows {
+        w.serialize(row).map_err(|e| err(&e))?;
+    }
+    let mut inner = w.into_inner().map_err(|e| err(&e))?;
+    inner.flush().map_err(|e| err(&e))
+}
+
+#[derive(Serialize)]
+struct SizeRow {
+    time_s: f64,
+    bin_lower_um: f64,
+    bin_upper_um: f64,
+    count: u64,
+}
+
+fn size_rows(r: &RunResult) -> Vec<SizeRow> {
+    let mut rows = Vec::new();
+    for s in &r.snapshots {
+        for (k, &count) in s.counts.iter().enumerate() {
+            let lo = r.bin_origin_m + k as f64 * r.bin_width_m;
+            rows.push(SizeRow {
+                time_s: s.time_s,
+                bin_lower_um: lo * 1e6,
+                bin_upper_um: (lo + r.bin_width_m) * 1e6,
+                count,
+            });
+        }
+    }
+    rows
+}
+
+#[derive(Serialize)]
+struct EventRow {
+    time_s: f64,
+    step: u64,
+    id1: u32,
+    id2: u32,
+    d1_m: f64,
+    d2_m: f64,
+    normal_velocity_m_s: f64,
+    tangential_velocity_m_s: f64,
+    critical_velocity_m_s: f64,
+    outcome: &'static str,
+    survivor_id: Option<u32>,
+    diameter_after_m: Option<f64>,
+}
+
+fn event_rows(r: &RunResult) -> Vec<EventRow> {
+    r.sim
+        .events
+        .iter()
+        .map(|e| EventRow {
+            time_s: e.time,
+            step: e.step,
+            id1: e.id1,
+            id2: e.id2,
+            d1_m: e.d1,
+            d2_m: e.d2,
+            normal_velocity_m_s: e.normal_velocity,
+            tangential_velocity_m_s: e.tangential_velocity,
+            critical_velocity_m_s: e.critical_velocity,
+            outcome: e.outcome.name(),
+            survivor_id: e.survivor,
+            diameter_after_m: e.survivor.map(|_| e.diameter_after),
+        })
+        .collect()
+}
+
+#[derive(Serialize)]
+struct ParticleRow {
+    id: u32,
+    initial_diameter_m: f64,
+    final_diameter_m: f64,
+    fate: &'static str,
+    absorbed_by: Option<u32>,
+    absorbed_at_s: Option<f64>,
+    absorbed_direct: usize,
+    absorbed_total: usize,
+    root_id: u32,
+}
+
+fn particle_rows(r: &RunResult) -> Vec<ParticleRow> {
+    r.lineage
+        .histories
+        .iter()
+        .map(|h| ParticleRow {
+            id: h.id,
+            initial_diameter_m: h.initial_diameter_m,
+            final_diameter_m: h.final_diameter_m,
+            fate: h.fate.name(),
+            absorbed_by: h.absorbed_by,
+            absorbed_at_s: h.absorbed_at_s,
+            absorbed_direct: h.merges.len(),
+            absorbed_total: h.absorbed_total,
+            root_id: h.root_id,
+        })
+        .collect()
+}
+
+#[derive(Serialize)]
+struct LineageRow {
+    root_id: u32,
+    depth: usize,
+    parent_id: u32,
+    child_id: u32,
+    time_s: f64,
+    child_diameter_m: f64,
+    parent_diameter_after_m: f64,
+}
+
+/// The lineage tree of every survivor that absorbed anything.
+fn lineage_rows(r: &RunResult) -> Vec<LineageRow> {
+    let mut rows = Vec::new();
+    for h in r
+        .lineage
+        .histories
+        .iter()
+        .filter(|h| h.fate == Fate::Grower)
+    {
+        for (depth, parent, m) in r.lineage.tree(h.id) {
+            rows.push(LineageRow {
+                root_id: h.id,
+                depth,
+                parent_id: parent,
+                child_id: m.absorbed_id,
+                time_s: m.time_s,
+                child_diameter_m: m.absorbed_diameter_m,
+                parent_diameter_after_m: m.diameter_after_m,
+            });
+        }
+    }
+    rows
+}
+
+/// `summary.json`: the resolved inputs and every headline result, units in the names.
+pub fn summary(r: &RunResult) -> serde_json::Value {
+    let sim = &r.sim;
+    let c = &sim.counts;
+    let volume = r.case.domain.edge_m.powi(3);
+    let t_end = sim.time;
+    let per_volume_time = |n: u64| n as f64 / (volume * t_end);
+    let n0 = r.initial_diameters.len();
+    let per_particle_time = |n: u64| n as f64 / (n0 as f64 * t_end);
+    let d = &sim.particles.diameter;
+    let d_min = d.iter().cloned().fold(f64::INFINITY, f64::min);
+    let d_max = d.iter().cloned().fold(0.0, f64::max);
+    let final_sum_d3 = sim.particles.sum_d3();
+    let (p1, ke1) = r.final_momentum_and_energy();
+    let largest = r.lineage.largest();
+    let gas = &r.resolved.settings.gas;
+    json!({
+        "case": r.case,
+        "gas": {
+            "temperature_k": gas.temperature_k,
+            "pressure_pa": gas.pressure_pa,
+            "density_kg_m3": gas.density_kg_m3,
+            "dynamic_viscosity_pa_s": gas.dynamic_viscosity_pa_s,
+            "kinematic_viscosity_m2_s": gas.kinematic_viscosity_m2_s,
+            "mean_free_path_m": gas.mean_free_path_m,
+        },
+        "turbulence": r.resolved.turbulence,
+        "stokes": r.resolved.stokes,
+        "counts": c,
+        "frequencies": {
+            "f_c_per_m3_s": per_volume_time(c.collisions),
+            "f_a_per_m3_s": per_volume_time(c.agglomerations),
+            "f_fc_per_m3_s": per_volume_time(c.friction_collisions),
+            "f_a_over_f_c": if c.collisions > 0 { c.agglomerations as f64 / c.collisions as f64 } else { f64::NAN },
+            "f_c_per_particle_s": per_particle_time(c.collisions),
+            "f_a_per_particle_s": per_particle_time(c.agglomerations),
+            "f_fc_per_particle_s": per_particle_time(c.friction_collisions),
+            "note": "per_m3_s: events per box volume per simulated time; per_particle_s: events per initial particle per simulated time",
+        },
+        "particles": {
+            "initial": n0,
+            "final": sim.particles.len(),
+            "absorbed": r.lineage.count(Fate::Absorbed),
+            "volume_fraction_initial": r.case.volume_fraction(),
+            "d_min_m": d_min,
+            "d_max_m": d_max,
+            "d_mean_m": sim.mean_diameter(),
+            "volume_initial_m3": std::f64::consts::PI / 6.0 * r.initial_sum_d3,
+            "volume_final_m3": std::f64::consts::PI / 6.0 * final_sum_d3,
+            "volume_rel_error": ((final_sum_d3 - r.initial_sum_d3) / r.initial_sum_d3).abs(),
+        },
+        "conservation": {
+            "momentum_initial_kg_m_s": [r.initial_momentum.x, r.initial_momentum.y, r.initial_momentum.z],
+            "momentum_final_kg_m_s": [p1.x, p1.y, p1.z],
+            "kinetic_energy_initial_j": r.initial_kinetic_energy,
+            "kinetic_energy_final_j": ke1,
+            "note": "momentum and energy are conserved by collisions only; drag and the fluid velocity seen change them under langevin motion",
+        },
+        "growth_paths": {
+            "untouched": r.lineage.count(Fate::Untouched),
+            "grower": r.lineage.count(Fate::Grower),
+            "absorbed": r.lineage.count(Fate::Absorbed),
+            "largest": {
+                "id": largest.id,
+                "diameter_m": largest.final_diameter_m,
+                "absorbed_ids": largest.merges.iter().map(|m| m.absorbed_id).collect::<Vec<_>>(),
+                "absorbed_total": largest.absorbed_total,
+                "completed_at_s": largest.merges.last().map(|m| m.time_s),
+                "story": largest.merges,
+            },
+        },
+        "warnings": r.resolved.warnings,
+        "run": {
+            "seed": r.case.run.seed,
+            "threads": r.threads,
+            "steps": sim.step,
+            "end_time_s": t_end,
+            "wall_time_s": r.wall_time_s,
+            "version": env!("CARGO_PKG_VERSION"),
+        },
+    })
+}

@@ -1,0 +1,167 @@
+//! Particles as a struct of arrays with stable ids that are not storage
+//! indices, so lineage survives compaction after merges (ARCHITECTURE lesson 2),
+//! and their non-overlapping initial placement (MODEL.md section 3).
+
+use crate::periodic::{PeriodicBox, Vec3};
+use crate::rng::{stream, Purpose};
+use rand::Rng;
+
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    /// Stable id: the index of the particle at injection.
+    pub id: Vec<u32>,
+    /// Position, wrapped into the box, m.
+    pub pos: Vec<Vec3>,
+    /// Velocity relative to the mean flow, m/s.
+    pub vel: Vec<Vec3>,
+    /// Fluid velocity seen (fluctuation), m/s.
+    pub us: Vec<Vec3>,
+    /// Diameter, m.
+    pub diameter: Vec<f64>,
+}
+
+/// Placement failed: the box is too full for random sequential addition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlacementError {
+    pub placed: usize,
+    pub wanted: usize,
+    pub attempts: usize,
+}
+
+/// Redraws allowed per particle before giving up.
+const ATTEMPTS_PER_PARTICLE: usize = 2000;
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Uniform random positions without overlaps: a particle that would overlap
+    /// one already placed is redrawn. Overlap checks use a linked-cell grid.
+    pub fn place(
+        count: usize,
+        diameter: f64,
+        bx: &PeriodicBox,
+        seed: u64,
+    ) -> Result<Self, PlacementError> {
+        let mut rng = stream(seed, Purpose::Placement, 0, 0);
+        let n = ((bx.edge / diameter).floor() as usize)
+            .clamp(1, ((count as f64).cbrt().ceil() as usize).max(1));
+        let h = bx.edge / n as f64;
+        let mut head = vec![u32::MAX; n * n * n];
+        let mut next: Vec<u32> = Vec::with_capacity(count);
+        let mut pos: Vec<Vec3> = Vec::with_capacity(count);
+        let cell = |x: &Vec3| [0, 1, 2].map(|k| ((x[k] / h) as usize).min(n - 1));
+        let flat = |c: [usize; 3]| (c[0] * n + c[1]) * n + c[2];
+        let reach: isize = if n >= 3 { 1 } else { 0 };
+        let d2 = diameter * diameter;
+        for placed in 0..count {
+            let mut ok = None;
+            for _ in 0..ATTEMPTS_PER_PARTICLE {
+                let x = Vec3::new(rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>()) * bx.edge;
+                let x = bx.wrap(x);
+                let c = cell(&x);
+                let overlaps = if n < 3 {
+                    pos.iter().any(|p| bx.min_image(&x, p).norm_squared() < d2)
+                } else {
+                    let mut hit = false;
+                    'search: for dx in -reach..=reach {
+                        for dy in -reach..=reach {
+                            for dz in -reach..=reach {
+                                let w = |c: usize, d: isize| {
+                                    ((c as isize + d).rem_euclid(n as isize)) as usize
+                                };
+                                let mut j = head[flat([w(c[0], dx), w(c[1], dy), w(c[2], dz)])];
+                                while j != u32::MAX {
+                                    if bx.min_image(&x, &pos[j as usize]).norm_squared() < d2 {
+                                        hit = true;
+                                        break 'search;
+                                    }
+                                    j = next[j as usize];
+                                }
+                            }
+                        }
+                    }
+                    hit
+                };
+                if !overlaps {
+                    ok = Some((x, c));
+                    break;
+                }
+            }
+            let Some((x, c)) = ok else {
+                return Err(PlacementError {
+                    placed,
+                    wanted: count,
+                    attempts: ATTEMPTS_PER_PARTICLE,
+                });
+            };
+            let f = flat(c);
+            next.push(head[f]);
+            head[f] = placed as u32;
+            pos.push(x);
+        }
+        Ok(Particles {
+            id: (0..count as u32).collect(),
+            vel: vec![Vec3::zeros(); count],
+            us: vec![Vec3::zeros(); count],
+            diameter: vec![diameter; count],
+            pos,
+        })
+    }
+
+    /// Keeps the particles whose `alive` flag is set, in their order.
+    pub fn retain(&mut self, alive: &[bool]) {
+        fn keep<T: Copy>(v: &mut Vec<T>, alive: &[bool]) {
+            let mut k = 0;
+            for i in 0..v.len() {
+                if alive[i] {
+                    v[k] = v[i];
+                    k += 1;
+                }
+            }
+            v.truncate(k);
+        }
+        keep(&mut self.id, alive);
+        keep(&mut self.pos, alive);
+        keep(&mut self.vel, alive);
+        keep(&mut self.us, alive);
+        keep(&mut self.diameter, alive);
+    }
+
+    /// Sum of d^3; total volume is pi/6 times this.
+    pub fn sum_d3(&self) -> f64 {
+        self.diameter.iter().map(|d| d * d * d).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placement_has_no_overlaps() {
+        let bx = PeriodicBox::new(1e-4);
+        let p = Particles::place(2000, 5e-6, &bx, 4).unwrap();
+        // Check every pair once, O(N^2) only here in a test of 2000.
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                assert!(bx.min_image(&p.pos[i], &p.pos[j]).norm() >= 5e-6);
+            }
+            assert!(p.pos[i].iter().all(|&c| (0.0..1e-4).contains(&c)));
+        }
+    }
+
+    #[test]
+    fn too_full_is_refused() {
+        // 0.45 volume fraction is beyond random sequential addition's jamming limit.
+        let bx = PeriodicBox::new(1e-4);
+        let n = (0.45 / (std::f64::consts::PI / 6.0 * 1e-15 / 1e-12)) as usize;
+        let e = Particles::place(n, 1e-5, &bx, 1).unwrap_err();
+        assert!(e.placed < n);
+    }
+}

@@ -1,0 +1,384 @@
+//! One run from a validated case: resolve the physics, step the simulation,
+//! sample the time series, and gather every report of MODEL.md section 7.
+
+use crate::config::{Case, Detection, MotionModel, OpenFoamSampleKind, TurbulenceSource};
+use crate::drag::StokesNumbers;
+use crate::gas::Gas;
+use crate::lineage::Lineage;
+use crate::motion::Motion;
+use crate::outcome::Material;
+use crate::particles::Particles;
+use crate::periodic::{PeriodicBox, Vec3};
+use crate::simulation::{Counts, DetectionMode, Settings, Simulation};
+use crate::turbulence::{fluent_estimate, Turbulence};
+use serde::Serialize;
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A failure of a run, with a message for the user.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunError(pub String);
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for RunError {}
+
+/// Gas and turbulence of a case, resolved from its source.
+pub fn resolve_turbulence(case: &Case, gas: &Gas) -> Result<Turbulence, RunError> {
+    let t = &case.turbulence;
+    let nu = gas.kinematic_viscosity_m2_s;
+    let est = fluent_estimate(case.gas.velocity_m_s, t.hydraulic_diameter_m, nu);
+    let c_t = t.lagrangian_time_coefficient;
+    let re = est.reynolds_number;
+    Ok(match t.source {
+        TurbulenceSource::Analytic => {
+            let mut turb = Turbulence::from_k_epsilon(
+                "analytic",
+                est.k_m2_s2,
+                est.epsilon_m2_s3,
+                gas,
+                c_t,
+                re,
+            );
+            turb.intensity = Some(est.intensity);
+            turb
+        }
+        TurbulenceSource::Given => Turbulence::from_k_epsilon(
+            "given",
+            t.k_m2_s2.expect("validated"),
+            t.epsilon_m2_s3.expect("validated"),
+            gas,
+            c_t,
+            re,
+        ),
+        TurbulenceSource::Openfoam => {
+            let file = t.file.as_ref().expect("validated");
+            let spec = match t.sample {
+                OpenFoamSampleKind::Radial => crate::openfoam::SampleSpec::Radial {
+                    r_over_r: t.r_over_r,
+                },
+                OpenFoamSampleKind::Average => crate::openfoam::SampleSpec::Average,
+            };
+            let s = crate::openfoam::read_turbulence(file, &spec)
+                .map_err(|e| RunError(format!("turbulence.file: {e}")))?;
+            let mut turb =
+                Turbulence::from_k_epsilon("openfoam", s.k_m2_s2, s.epsilon_m2_s3, gas, c_t, re);
+            turb.openfoam = Some(serde_json::to_value(&s).expect("sample serialises"));
+            turb
+        }
+    })
+}
+
+/// Mean relative speed of two particles with independent Maxwellian
+/// velocities of per-component std `sigma`: 4 sigma / sqrt(pi).
+pub fn mean_relative_speed(sigma: f64) -> f64 {
+    4.0 * sigma / PI.sqrt()
+}
+
+/// Stochastic-mode cells per edge: the case's, or about 8 particles a cell.
+fn stochastic_cells(case: &Case) -> usize {
+    match case.collision.stochastic_cells_per_edge {
+        0 => ((case.particles.count as f64 / 8.0).cbrt().floor() as usize).max(1),
+        n => n,
+    }
+}
+
+/// Everything a run resolves before it starts.
+pub struct Resolved {
+    pub settings: Settings,
+    pub turbulence: Turbulence,
+    pub stokes: StokesNumbers,
+    pub warnings: Vec<String>,
+}
+
+pub fn resolve(case: &Case) -> Result<Resolved, RunError> {
+    let gas = Gas::air(case.gas.temperature_k, case.gas.pressure_pa);
+    let turbulence = resolve_turbulence(case, &gas)?;
+    let mut warnings = Vec::new();
+    if turbulence.laminar {
+        warnings.push(format!(
+            "the pipe flow is laminar (Re = {:.0} < 2300): a k-epsilon turbulence level has no physical \
+             meaning there, and the {} k = {:.3e} m^2/s^2 is used only because the case asks for it",
+            turbulence.reynolds_number, turbulence.source, turbulence.k_m2_s2
+        ));
+    }
+    let motion = match case.motion.model {
+        MotionModel::Langevin => Motion::Langevin {
+            u_rms: turbulence.u_rms_m_s,
+            lagrangian_time: turbulence.lagrangian_time_s,
+        },
+        MotionModel::Ballistic => Motion::Ballistic {
+            velocity_std: case.motion.velocity_std_m_s.expect("validated"),
+        },
+    };
+    let detection = match case.collision.detection {
+        Detection::Trajectory => DetectionMode::Trajectory,
+        Detection::Paper => DetectionMode::Paper,
+        Detection::Stochastic => {
+            let cells = stochastic_cells(case);
+            let sigma = match motion {
+                Motion::Langevin { u_rms, .. } => u_rms,
+                Motion::Ballistic { velocity_std } => velocity_std,
+            };
+            let v_cell = (case.domain.edge_m / cells as f64).powi(3);
+            let d = case.particles.diameter_m;
+            let p12 = PI * d * d * mean_relative_speed(sigma) * case.run.dt_s / v_cell;
+            if p12 > 1.0 {
+                return Err(RunError(format!(
+                    "key `run.dt_s` = {:e}: in stochastic mode P_12 = (pi/4)(d1+d2)^2 |v1-v2| dt / V_cell is {p12:.3} \
+                     for a pair at the mean relative speed ({:.3e} m/s, cells of {:.3e} m): a probability above 1 \
+                     cannot be drawn; expected a time step below {:.3e} s (or more, smaller cells via \
+                     collision.stochastic_cells_per_edge)",
+                    case.run.dt_s,
+                    mean_relative_speed(sigma),
+                    case.domain.edge_m / cells as f64,
+                    case.run.dt_s / p12
+                )));
+            }
+            if 3.0 * p12 > 0.1 {
+                warnings.push(format!(
+                    "stochastic mode: P_12 reaches {:.3} for a pair at three times the mean relative speed; \
+                     P_12 should stay well below 1 (shorten run.dt_s)",
+                    3.0 * p12
+                ));
+            }
+            DetectionMode::Stochastic {
+                cells_per_edge: cells,
+            }
+        }
+    };
+    let c = &case.collision;
+    let material = Material {
+        restitution: c.restitution,
+        friction: c.friction,
+        hamaker_j: c.hamaker_j,
+        contact_distance_m: c.contact_distance_m,
+        yield_pressure_pa: c.yield_pressure_pa,
+        density_kg_m3: case.particles.density_kg_m3,
+    };
+    let stokes = StokesNumbers::new(
+        case.particles.diameter_m,
+        case.particles.density_kg_m3,
+        &gas,
+        &turbulence,
+    );
+    Ok(Resolved {
+        settings: Settings {
+            bx: PeriodicBox::new(case.domain.edge_m),
+            dt: case.run.dt_s,
+            seed: case.run.seed,
+            gas,
+            motion,
+            detection,
+            material,
+            agglomeration: c.agglomeration,
+            critical_diameter: c.critical_diameter,
+        },
+        turbulence,
+        stokes,
+        warnings,
+    })
+}
+
+/// One row of `timeseries.csv`.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Sample {
+    pub time_s: f64,
+    pub particles: usize,
+    pub collisions_total: u64,
+    pub agglomerations_total: u64,
+    pub friction_total: u64,
+    pub collisions_interval: u64,
+    pub agglomerations_interval: u64,
+    pub friction_interval: u64,
+    pub mean_diameter_m: f64,
+    pub max_diameter_m: f64,
+}
+
+/// A size distribution: counts in bins of `width` starting at `origin`.
+#[derive(Debug, Clone)]
+pub struct SizeSnapshot {
+    pub time_s: f64,
+    pub counts: Vec<u64>,
+}
+
+/// Everything a finished run hands to the writers.
+pub struct RunResult {
+    pub case: Case,
+    pub resolved: Resolved,
+    pub sim: Simulation,
+    pub initial_diameters: Vec<f64>,
+    pub initial_sum_d3: f64,
+    pub initial_momentum: Vec3,
+    pub initial_kinetic_energy: f64,
+    pub samples: Vec<Sample>,
+    pub snapshots: Vec<SizeSnapshot>,
+    pub bin_origin_m: f64,
+    pub bin_width_m: f64,
+    pub lineage: Lineage,
+    pub threads: usize,
+    pub wall_time_s: f64,
+}
+
+/// How to report progress and when to stop early.
+pub struct RunControl<'a> {
+    pub threads: usize,
+    pub progress: bool,
+    pub interrupt: Option<&'a AtomicBool>,
+}
+
+fn momentum_and_energy(sim: &Simulation) -> (Vec3, f64) {
+    let p = &sim.particles;
+    let m = &sim.settings.material;
+    let mut mom = Vec3::zeros();
+    let mut ke = 0.0;
+    for (v, &d) in p.vel.iter().zip(&p.diameter) {
+        let mass = m.mass(d);
+        mom += mass * v;
+        ke += 0.5 * mass * v.norm_squared();
+    }
+    (mom, ke)
+}
+
+fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
+    let mut counts: Vec<u64> = Vec::new();
+    for &d in &sim.particles.diameter {
+        let k = (((d - origin) / width).floor().max(0.0)) as usize;
+        if counts.len() <= k {
+            counts.resize(k + 1, 0);
+        }
+        counts[k] += 1;
+    }
+    SizeSnapshot {
+        time_s: sim.time,
+        counts,
+    }
+}
+
+fn sample(sim: &Simulation, last: &Counts) -> Sample {
+    let c = &sim.counts;
+    Sample {
+        time_s: sim.time,
+        particles: sim.particles.len(),
+        collisions_total: c.collisions,
+        agglomerations_total: c.agglomerations,
+        friction_total: c.friction_collisions,
+        collisions_interval: c.collisions - last.collisions,
+        agglomerations_interval: c.agglomerations - last.agglomerations,
+        friction_interval: c.friction_collisions - last.friction_collisions,
+        mean_diameter_m: sim.mean_diameter(),
+        max_diameter_m: sim.particles.diameter.iter().cloned().fold(0.0, f64::max),
+    }
+}
+
+/// Runs a case to its end time.
+pub fn run(case: &Case, control: &RunControl) -> Result<RunResult, RunError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(control.threads)
+        .build()
+        .map_err(|e| RunError(format!("cannot start {} threads: {e}", control.threads)))?;
+    pool.install(|| run_in_pool(case, control))
+}
+
+fn run_in_pool(case: &Case, control: &RunControl) -> Result<RunResult, RunError> {
+    let started = std::time::Instant::now();
+    let resolved = resolve(case)?;
+    let bx = resolved.settings.bx;
+    let p = &case.particles;
+    let particles = Particles::place(p.count, p.diameter_m, &bx, case.run.seed).map_err(|e| {
+        RunError(format!(
+            "key `particles.count` = {}: could place only {} of {} non-overlapping particles of {:e} m in the \
+             box of edge {:e} m ({} redraws each; volume fraction {:.4}): expected fewer or smaller particles, \
+             or a larger domain.edge_m",
+            p.count,
+            e.placed,
+            e.wanted,
+            p.diameter_m,
+            bx.edge,
+            e.attempts,
+            case.volume_fraction()
+        ))
+    })?;
+    let initial_diameters = particles.diameter.clone();
+    let initial_sum_d3 = particles.sum_d3();
+    let mut sim = Simulation::new(resolved.settings.clone(), particles);
+    let (initial_momentum, initial_kinetic_energy) = momentum_and_energy(&sim);
+    let width = case.output.size_bin_width_m;
+    let origin = (p.diameter_m / width).floor() * width;
+    let steps = case.steps();
+    let every = case.output_every();
+    let mut samples = vec![sample(&sim, &Counts::default())];
+    let mut snapshots = vec![snapshot(&sim, origin, width)];
+    let mut last = sim.counts;
+    let bar = control.progress.then(|| {
+        let b = indicatif::ProgressBar::new(steps);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] step {pos}/{len} eta {eta} {msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        b
+    });
+    for _ in 0..steps {
+        if control.interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            return Err(RunError(format!(
+                "interrupted at step {} of {steps}; nothing was written",
+                sim.step
+            )));
+        }
+        sim.advance().map_err(|e| RunError(e.0))?;
+        if sim.step % every == 0 || sim.step == steps {
+            samples.push(sample(&sim, &last));
+            snapshots.push(snapshot(&sim, origin, width));
+            last = sim.counts;
+        }
+        if let Some(b) = &bar {
+            b.set_position(sim.step);
+            b.set_message(format!(
+                "{} particles, {} collisions",
+                sim.particles.len(),
+                sim.counts.collisions
+            ));
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let lineage = Lineage::build(&initial_diameters, &sim.events);
+    let mut resolved = resolved;
+    if sim.counts.p12_above_one > 0 {
+        resolved.warnings.push(format!(
+            "stochastic mode: {} pair tests had P_12 above 1 (largest {:.3}); collisions were undercounted there",
+            sim.counts.p12_above_one, sim.p12_max
+        ));
+    }
+    Ok(RunResult {
+        case: case.clone(),
+        resolved,
+        sim,
+        initial_diameters,
+        initial_sum_d3,
+        initial_momentum,
+        initial_kinetic_energy,
+        samples,
+        snapshots,
+        bin_origin_m: origin,
+        bin_width_m: width,
+        lineage,
+        threads: control.threads,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+impl RunResult {
+    /// Total momentum and kinetic energy now.
+    pub fn final_momentum_and_energy(&self) -> (Vec3, f64) {
+        momentum_and_energy(&self.sim)
+    }
+}

@@ -1,0 +1,804 @@
+//! The time loop of one run. A step is a fixed sequence of named stages that
+//! reads like the physics (ARCHITECTURE lesson 1):
+//! fluid velocity seen -> paths -> cells -> candidate pairs -> collision
+//! outcomes in time order -> merges -> end positions -> compaction.
+
+use crate::cells::CellGrid;
+use crate::detection::{disc_normal, swept_contact};
+use crate::drag::relaxation_time;
+use crate::gas::Gas;
+use crate::motion::{Motion, Path};
+use crate::outcome::{
+    friction_collision, merge, Contact, CriticalDiameter, FrictionRegime, Material,
+};
+use crate::particles::Particles;
+use crate::periodic::{PeriodicBox, Vec3};
+use crate::rng::{stream, Purpose};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
+use std::f64::consts::PI;
+
+/// How pairs are found to collide (MODEL.md section 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DetectionMode {
+    /// Exact swept-sphere trajectory intersection.
+    Trajectory,
+    /// Sommerfeld/O'Rourke probability P_12 among real partners in a cell.
+    Stochastic { cells_per_edge: usize },
+    /// The paper's eq. (1): trajectory intersection and RN < P_c.
+    Paper,
+}
+
+/// Everything a run needs, resolved and validated.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub bx: PeriodicBox,
+    pub dt: f64,
+    pub seed: u64,
+    pub gas: Gas,
+    pub motion: Motion,
+    pub detection: DetectionMode,
+    pub material: Material,
+    pub agglomeration: bool,
+    pub critical_diameter: CriticalDiameter,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Agglomeration,
+    FrictionSliding,
+    FrictionNonSliding,
+}
+
+impl Outcome {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Outcome::Agglomeration => "agglomeration",
+            Outcome::FrictionSliding => "friction_sliding",
+            Outcome::FrictionNonSliding => "friction_non_sliding",
+        }
+    }
+}
+
+/// One collision, as it goes into `events.csv`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CollisionEvent {
+    pub time: f64,
+    pub step: u64,
+    pub id1: u32,
+    pub id2: u32,
+    pub d1: f64,
+    pub d2: f64,
+    /// Normal relative velocity u = G . n at contact, m/s (> 0 approaching).
+    pub normal_velocity: f64,
+    /// Tangential relative speed |G - u n|, m/s.
+    pub tangential_velocity: f64,
+    pub critical_velocity: f64,
+    pub outcome: Outcome,
+    /// For agglomerations: the surviving id and its new diameter.
+    pub survivor: Option<u32>,
+    pub diameter_after: f64,
+}
+
+/// Running totals over the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Counts {
+    pub collisions: u64,
+    pub agglomerations: u64,
+    pub friction_collisions: u64,
+    pub friction_sliding: u64,
+    pub friction_non_sliding: u64,
+    /// `paper` mode: trajectory contacts that eq. (1)'s RN < P_c turned down.
+    pub paper_rejected_contacts: u64,
+    /// `stochastic` mode: pair tests whose P_12 exceeded 1.
+    pub p12_above_one: u64,
+}
+
+/// A stage failed in a way the user must hear about.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationError(pub String);
+
+impl std::fmt::Display for SimulationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for SimulationError {}
+
+/// A possible contact found by the narrow phase, valid while both particles
+/// keep the versions they had when it was found.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    t: f64,
+    i: u32,
+    j: u32,
+    vi: u32,
+    vj: u32,
+}
+
+impl Candidate {
+    /// Contact time first, then storage indices: a total order that does not
+    /// depend on how the candidates were found.
+    fn key(&self) -> (u64, u32, u32) {
+        (self.t.to_bits(), self.i, self.j)
+    }
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, o: &Self) -> bool {
+        self.key() == o.key()
+    }
+}
+impl Eq for Candidate {}
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Candidate {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.key().cmp(&o.key())
+    }
+}
+
+/// What the pair search reads of a particle, stored in cell order.
+#[derive(Debug, Clone, Copy)]
+struct Packed {
+    pos: Vec3,
+    disp: Vec3,
+    radius: f64,
+    index: u32,
+}
+
+/// Work is split into this many chunks for the parallel stages, independent
+/// of the thread count, so results never depend on it.
+const CHUNKS: usize = 64;
+/// Guard against inelastic collapse (endless contacts in one step).
+const MAX_EVENTS_PER_PARTICLE_STEP: usize = 50;
+
+pub struct Simulation {
+    pub settings: Settings,
+    pub particles: Particles,
+    pub step: u64,
+    pub time: f64,
+    pub counts: Counts,
+    /// Every collision so far, in the order processed.
+    pub events: Vec<CollisionEvent>,
+    /// Largest P_12 seen in `stochastic` mode.
+    pub p12_max: f64,
+    // Scratch, reused every step.
+    paths: Vec<Path>,
+    alive: Vec<bool>,
+    version: Vec<u32>,
+    grid: CellGrid,
+    chunk_candidates: Vec<Vec<Candidate>>,
+    packed: Vec<Packed>,
+    heap: BinaryHeap<Reverse<Candidate>>,
+    /// Sum of alive diameters (for eq. (2)'s domain-mean d_p) and alive count.
+    sum_d: f64,
+    n_alive: usize,
+    d_max: f64,
+    ext_max: f64,
+}
+
+impl Simulation {
+    /// Sets initial velocities (MODEL.md section 3: equal to the fluid velocity
+    /// seen for `langevin`; Maxwellian for `ballistic`).
+    pub fn new(settings: Settings, mut particles: Particles) -> Simulation {
+        let seed = settings.seed;
+        let motion = settings.motion;
+        particles
+            .us
+            .par_iter_mut()
+            .zip(particles.vel.par_iter_mut())
+            .zip(particles.id.par_iter())
+            .for_each(|((us, vel), &id)| {
+                let mut rng = stream(seed, Purpose::InitialVelocity, id as u64, 0);
+                let xi = Vec3::new(
+                    rng.sample(StandardNormal),
+                    rng.sample(StandardNormal),
+                    rng.sample(StandardNormal),
+                );
+                match motion {
+                    Motion::Langevin { u_rms, .. } => {
+                        *us = xi * u_rms;
+                        *vel = *us;
+                    }
+                    Motion::Ballistic { velocity_std } => {
+                        *us = Vec3::zeros();
+                        *vel = xi * velocity_std;
+                    }
+                }
+            });
+        let n = particles.len();
+        Simulation {
+            sum_d: particles.diameter.iter().sum(),
+            n_alive: n,
+            d_max: 0.0,
+            ext_max: 0.0,
+            settings,
+            particles,
+            step: 0,
+            time: 0.0,
+            counts: Counts::default(),
+            events: Vec::new(),
+            p12_max: 0.0,
+            paths: Vec::with_capacity(n),
+            alive: Vec::with_capacity(n),
+            version: Vec::with_capacity(n),
+            grid: CellGrid::default(),
+            chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
+            packed: Vec::with_capacity(n),
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// Mean diameter of all particles at this moment, m.
+    pub fn mean_diameter(&self) -> f64 {
+        self.sum_d / self.n_alive as f64
+    }
+
+    /// Advances one time step.
+    pub fn advance(&mut self) -> Result<(), SimulationError> {
+        self.stage_paths();
+        match self.settings.detection {
+            DetectionMode::Trajectory | DetectionMode::Paper => {
+                self.stage_cells_for_trajectories()?;
+                self.stage_candidate_pairs();
+                self.stage_contacts_in_time_order()?;
+                self.stage_end_positions();
+            }
+            DetectionMode::Stochastic { cells_per_edge } => {
+                self.stage_end_positions();
+                self.stage_stochastic_collisions(cells_per_edge);
+            }
+        }
+        self.stage_compact();
+        self.step += 1;
+        self.time = self.step as f64 * self.settings.dt;
+        Ok(())
+    }
+
+    /// Fluid velocity seen for this step and each particle's path over it.
+    fn stage_paths(&mut self) {
+        let s = &self.settings;
+        let (dt, seed, step, gas, rho_p) =
+            (s.dt, s.seed, self.step, s.gas, s.material.density_kg_m3);
+        let motion = s.motion;
+        let p = &mut self.particles;
+        let n = p.len();
+        self.paths.clear();
+        self.paths.resize(
+            n,
+            Path::start(
+                0.0,
+                Vec3::zeros(),
+                Vec3::zeros(),
+                Vec3::zeros(),
+                f64::INFINITY,
+                dt,
+            ),
+        );
+        self.paths
+            .par_iter_mut()
+            .zip(p.us.par_iter_mut())
+            .zip(
+                p.vel
+                    .par_iter()
+                    .zip(p.id.par_iter())
+                    .zip(p.diameter.par_iter()),
+            )
+            .for_each(|((path, us), ((&v, &id), &d))| match motion {
+                Motion::Langevin {
+                    u_rms,
+                    lagrangian_time,
+                } => {
+                    let r = (-dt / lagrangian_time).exp();
+                    let mut rng = stream(seed, Purpose::FluidVelocity, id as u64, step);
+                    let xi = Vec3::new(
+                        rng.sample(StandardNormal),
+                        rng.sample(StandardNormal),
+                        rng.sample(StandardNormal),
+                    );
+                    *us = *us * r + xi * (u_rms * (1.0 - r * r).sqrt());
+                    let tau = relaxation_time(d, rho_p, (*us - v).norm(), &gas);
+                    *path = Path::start(0.0, Vec3::zeros(), v, *us, tau, dt);
+                }
+                Motion::Ballistic { .. } => {
+                    *path = Path::start(0.0, Vec3::zeros(), v, Vec3::zeros(), f64::INFINITY, dt);
+                }
+            });
+        self.alive.clear();
+        self.alive.resize(n, true);
+        self.version.clear();
+        self.version.resize(n, 0);
+    }
+
+    /// Cells at least as large as the largest contact distance plus the largest
+    /// relative displacement in the step, so no pair that can touch is missed.
+    fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
+        let p = &self.particles;
+        self.d_max = p.diameter.iter().cloned().fold(0.0, f64::max);
+        self.ext_max = self
+            .paths
+            .par_iter()
+            .map(|q| q.disp.norm())
+            .reduce(|| 0.0, f64::max);
+        let edge = self.settings.bx.edge;
+        let needed = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9);
+        if 2.0 * needed >= edge {
+            return Err(SimulationError(format!(
+                "step {}: particles move up to {:.3e} m in one step (run.dt_s = {:e} s), so pairs within \
+                 {:.3e} m may touch; that is more than half the box edge {:e} m, where minimum-image \
+                 distances stop being unique: shorten run.dt_s or enlarge domain.edge_m",
+                self.step, self.ext_max, self.settings.dt, needed, edge
+            )));
+        }
+        // About one particle a cell keeps both the cell count and the pair count near N.
+        let by_size = (edge / needed).floor() as usize;
+        let by_count = ((p.len() as f64).cbrt().floor() as usize).max(1);
+        self.grid.build(&p.pos, by_size.min(by_count).max(1), edge);
+        Ok(())
+    }
+
+    /// Every pair in neighbouring cells, tested over the whole step, in
+    /// parallel over fixed chunks of cells. The inner loops read a packed copy
+    /// of position, displacement and radius in cell order, for cache locality.
+    fn stage_candidate_pairs(&mut self) {
+        let (p, paths, grid, dt) = (&self.particles, &self.paths, &self.grid, self.settings.dt);
+        let bx = &self.settings.bx;
+        self.packed.clear();
+        self.packed.extend(
+            (0..grid.cell_count())
+                .flat_map(|c| grid.cell(c))
+                .map(|&i| Packed {
+                    pos: p.pos[i as usize],
+                    disp: paths[i as usize].disp,
+                    radius: 0.5 * p.diameter[i as usize],
+                    index: i,
+                }),
+        );
+        let packed = &self.packed;
+        let test = |a: &Packed, b: &Packed, r: Vec3, out: &mut Vec<Candidate>| {
+            if let Some(s) = swept_contact(&r, &(b.disp - a.disp), a.radius + b.radius) {
+                let (i, j) = (a.index.min(b.index), a.index.max(b.index));
+                out.push(Candidate {
+                    t: s * dt,
+                    i,
+                    j,
+                    vi: 0,
+                    vj: 0,
+                });
+            }
+        };
+        let cells = grid.cell_count();
+        let chunk = cells.div_ceil(CHUNKS).max(1);
+        let small_grid = grid.cells_per_edge() < 3;
+        self.chunk_candidates
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, out)| {
+                out.clear();
+                for c in (k * chunk)..((k + 1) * chunk).min(cells) {
+                    let own = &packed[grid.cell_range(c)];
+                    if own.is_empty() {
+                        continue;
+                    }
+                    if small_grid {
+                        // Fewer than 3 cells an edge: the half stencil would repeat cells.
+                        for a in own {
+                            grid.for_each_near(grid.coords_of(a.index as usize), 1, |j| {
+                                if j > a.index {
+                                    let b = Packed {
+                                        pos: p.pos[j as usize],
+                                        disp: paths[j as usize].disp,
+                                        radius: 0.5 * p.diameter[j as usize],
+                                        index: j,
+                                    };
+                                    test(a, &b, bx.min_image(&a.pos, &b.pos), out);
+                                }
+                            });
+                        }
+                        continue;
+                    }
+                    for (x, a) in own.iter().enumerate() {
+                        for b in &own[x + 1..] {
+                            test(a, b, b.pos - a.pos, out);
+                        }
+                    }
+                    for (nc, shift) in grid.half_stencil(c) {
+                        for b in &packed[grid.cell_range(nc)] {
+                            let xb = b.pos + shift;
+                            for a in own {
+                                test(a, b, xb - a.pos, out);
+                            }
+                        }
+                    }
+                }
+            });
+        self.heap.clear();
+        for out in &self.chunk_candidates {
+            self.heap.extend(out.iter().map(|&c| Reverse(c)));
+        }
+    }
+
+    /// Takes contacts earliest first; a particle whose path changed is
+    /// re-tested along its new path for the rest of the step.
+    fn stage_contacts_in_time_order(&mut self) -> Result<(), SimulationError> {
+        let limit = MAX_EVENTS_PER_PARTICLE_STEP * self.particles.len() + 1000;
+        let mut processed = 0usize;
+        while let Some(Reverse(c)) = self.heap.pop() {
+            let (i, j) = (c.i as usize, c.j as usize);
+            if !(self.alive[i]
+                && self.alive[j]
+                && self.version[i] == c.vi
+                && self.version[j] == c.vj)
+            {
+                continue;
+            }
+            processed += 1;
+            if processed > limit {
+                return Err(SimulationError(format!(
+                    "step {}: more than {limit} contacts in one step (inelastic collapse of a cluster); \
+                     shorten run.dt_s or raise collision.restitution",
+                    self.step
+                )));
+            }
+            self.resolve_contact(i, j, c.t);
+        }
+        Ok(())
+    }
+
+    /// The outcome of the contact of storage indices i < j at time t.
+    fn resolve_contact(&mut self, i: usize, j: usize, t: f64) {
+        let dt = self.settings.dt;
+        let (pi, pj) = (self.paths[i], self.paths[j]);
+        let (oi, oj) = (pi.offset_at(t, dt), pj.offset_at(t, dt));
+        let r = self
+            .settings
+            .bx
+            .min_image(&self.particles.pos[i], &self.particles.pos[j])
+            + oj
+            - oi;
+        // Along the straight path the particle moves at the path (secant) velocity:
+        // the contact sees that velocity, which keeps detection and outcome consistent.
+        let (si, sj) = (pi.path_velocity(dt), pj.path_velocity(dt));
+        let (di, dj) = (self.particles.diameter[i], self.particles.diameter[j]);
+        let n = r.normalize();
+        let contact = Contact {
+            n,
+            v1: si,
+            v2: sj,
+            m1: self.settings.material.mass(di),
+            m2: self.settings.material.mass(dj),
+        };
+        let u = contact.normal_speed();
+        if u <= 0.0 || !n.iter().all(|c| c.is_finite()) {
+            return; // grazing at round-off: no approach, no collision
+        }
+        if self.settings.detection == DetectionMode::Paper {
+            // eq. (1) as printed: P_c = (pi/4)(d1 + d2)^2 |V1 - V2| n_p dt, n_p = N_p / V_box.
+            let n_p = self.n_alive as f64 / self.settings.bx.volume();
+            let p_c = PI / 4.0 * (di + dj).powi(2) * (si - sj).norm() * n_p * dt;
+            let (a, b) = (self.particles.id[i] as u64, self.particles.id[j] as u64);
+            let mut rng = stream(
+                self.settings.seed,
+                Purpose::PaperProbability,
+                a << 32 | b,
+                self.step ^ t.to_bits(),
+            );
+            if rng.gen::<f64>() >= p_c {
+                self.counts.paper_rejected_contacts += 1;
+                return;
+            }
+        }
+        let v_cr = self.critical_velocity(di, dj);
+        if self.settings.agglomeration && u <= v_cr {
+            self.merge_pair(i, j, t, &contact, v_cr);
+        } else {
+            let rebound = friction_collision(
+                &contact,
+                self.settings.material.restitution,
+                self.settings.material.friction,
+            );
+            let outcome = self.record_friction(i, j, t, &contact, v_cr, rebound.regime);
+            debug_assert_ne!(outcome, Outcome::Agglomeration);
+            // The impulse changes each particle's own velocity by the same amount as its path velocity.
+            for (k, old, new) in [(i, si, rebound.v1), (j, sj, rebound.v2)] {
+                let q = self.paths[k];
+                let off = q.offset_at(t, dt);
+                let v0 = q.velocity_at(t) + (new - old);
+                self.paths[k] = Path::start(t, off, v0, q.us, q.tau, dt);
+                self.version[k] += 1;
+                self.ext_max = self.ext_max.max(self.paths[k].extent());
+            }
+            self.retest(i, None, t);
+            self.retest(j, Some(i), t);
+        }
+    }
+
+    fn critical_velocity(&self, d1: f64, d2: f64) -> f64 {
+        match self.settings.critical_diameter {
+            CriticalDiameter::DomainMean => self
+                .settings
+                .material
+                .critical_velocity_eq2(self.mean_diameter()),
+            CriticalDiameter::Pair => self.settings.material.critical_velocity_pair(d1, d2),
+        }
+    }
+
+    fn record_friction(
+        &mut self,
+        i: usize,
+        j: usize,
+        t: f64,
+        c: &Contact,
+        v_cr: f64,
+        regime: FrictionRegime,
+    ) -> Outcome {
+        let outcome = match regime {
+            FrictionRegime::Sliding => {
+                self.counts.friction_sliding += 1;
+                Outcome::FrictionSliding
+            }
+            FrictionRegime::NonSliding => {
+                self.counts.friction_non_sliding += 1;
+                Outcome::FrictionNonSliding
+            }
+        };
+        self.counts.collisions += 1;
+        self.counts.friction_collisions += 1;
+        let p = &self.particles;
+        self.events.push(CollisionEvent {
+            time: self.time + t,
+            step: self.step,
+            id1: p.id[i],
+            id2: p.id[j],
+            d1: p.diameter[i],
+            d2: p.diameter[j],
+            normal_velocity: c.normal_speed(),
+            tangential_velocity: c.tangential_speed(),
+            critical_velocity: v_cr,
+            outcome,
+            survivor: None,
+            diameter_after: f64::NAN,
+        });
+        outcome
+    }
+
+    /// Eq. (3) satisfied: the larger particle (equal: the lower id) absorbs the other.
+    fn merge_pair(&mut self, i: usize, j: usize, t: f64, c: &Contact, v_cr: f64) {
+        let dt = self.settings.dt;
+        let p = &self.particles;
+        let (di, dj) = (p.diameter[i], p.diameter[j]);
+        let i_survives = di > dj || (di == dj && p.id[i] < p.id[j]);
+        let (a, b) = if i_survives { (i, j) } else { (j, i) };
+        let (pa, pb) = (self.paths[a], self.paths[b]);
+        let (oa, ob) = (pa.offset_at(t, dt), pb.offset_at(t, dt));
+        let r_ab = self.settings.bx.min_image(&p.pos[a], &p.pos[b]) + ob - oa;
+        let m = merge(
+            p.diameter[a],
+            p.diameter[b],
+            &pa.velocity_at(t),
+            &pb.velocity_at(t),
+            &pa.us,
+            &pb.us,
+            &r_ab,
+        );
+        self.counts.collisions += 1;
+        self.counts.agglomerations += 1;
+        self.events.push(CollisionEvent {
+            time: self.time + t,
+            step: self.step,
+            id1: p.id[i],
+            id2: p.id[j],
+            d1: di,
+            d2: dj,
+            normal_velocity: c.normal_speed(),
+            tangential_velocity: c.tangential_speed(),
+            critical_velocity: v_cr,
+            outcome: Outcome::Agglomeration,
+            survivor: Some(p.id[a]),
+            diameter_after: m.diameter,
+        });
+        let tau = if pa.tau.is_infinite() {
+            f64::INFINITY
+        } else {
+            relaxation_time(
+                m.diameter,
+                self.settings.material.density_kg_m3,
+                (m.fluid_velocity - m.velocity).norm(),
+                &self.settings.gas,
+            )
+        };
+        self.paths[a] = Path::start(
+            t,
+            oa + m.offset_from_1,
+            m.velocity,
+            m.fluid_velocity,
+            tau,
+            dt,
+        );
+        self.particles.diameter[a] = m.diameter;
+        self.particles.us[a] = m.fluid_velocity;
+        self.alive[b] = false;
+        self.version[a] += 1;
+        self.sum_d += m.diameter - di - dj;
+        self.n_alive -= 1;
+        self.d_max = self.d_max.max(m.diameter);
+        self.ext_max = self.ext_max.max(self.paths[a].extent());
+        self.retest(a, None, t);
+    }
+
+    /// Tests particle `a`'s new path against every particle that can reach it
+    /// before the end of the step.
+    fn retest(&mut self, a: usize, skip: Option<usize>, t: f64) {
+        let dt = self.settings.dt;
+        let p = &self.particles;
+        let pa = self.paths[a];
+        let reach = pa.extent() + self.ext_max + 0.5 * (p.diameter[a] + self.d_max);
+        let layers = (reach / self.grid.cell_edge()).ceil() as usize;
+        let (oa, wa) = (pa.offset_at(t, dt), pa.remaining_from(t, dt));
+        let (paths, alive, version, bx, heap) = (
+            &self.paths,
+            &self.alive,
+            &self.version,
+            &self.settings.bx,
+            &mut self.heap,
+        );
+        self.grid
+            .for_each_near(self.grid.coords_of(a), layers, |j| {
+                let j = j as usize;
+                if j == a || !alive[j] || Some(j) == skip {
+                    return;
+                }
+                let q = paths[j];
+                let r = bx.min_image(&p.pos[a], &p.pos[j]) + q.offset_at(t, dt) - oa;
+                let w = q.remaining_from(t, dt) - wa;
+                let contact = 0.5 * (p.diameter[a] + p.diameter[j]);
+                if let Some(s) = swept_contact(&r, &w, contact) {
+                    let (i, k) = if a < j { (a, j) } else { (j, a) };
+                    heap.push(Reverse(Candidate {
+                        t: t + s * (dt - t),
+                        i: i as u32,
+                        j: k as u32,
+                        vi: version[i],
+                        vj: version[k],
+                    }));
+                }
+            });
+    }
+
+    /// Positions and velocities at the end of the step.
+    fn stage_end_positions(&mut self) {
+        let (dt, bx) = (self.settings.dt, self.settings.bx);
+        let p = &mut self.particles;
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(self.paths.par_iter())
+            .for_each(|((x, v), q)| {
+                *x = bx.wrap(*x + q.off0 + q.disp);
+                *v = q.velocity_at(dt);
+            });
+    }
+
+    /// Stochastic collisions with real partners in the same cell of volume
+    /// V_cell: P_12 = (pi/4)(d_1 + d_2)^2 |v_1 - v_2| dt / V_cell.
+    fn stage_stochastic_collisions(&mut self, cells_per_edge: usize) {
+        let bx = self.settings.bx;
+        let dt = self.settings.dt;
+        self.grid
+            .build(&self.particles.pos, cells_per_edge, bx.edge);
+        let v_cell = self.grid.cell_edge().powi(3);
+        let mut members: Vec<u32> = Vec::new();
+        for cell in 0..self.grid.cell_count() {
+            members.clear();
+            members.extend_from_slice(self.grid.cell(cell));
+            if members.len() < 2 {
+                continue;
+            }
+            let mut rng = stream(
+                self.settings.seed,
+                Purpose::StochasticCollision,
+                cell as u64,
+                self.step,
+            );
+            for x in 0..members.len() {
+                for y in x + 1..members.len() {
+                    let (i, j) = (members[x] as usize, members[y] as usize);
+                    if !(self.alive[i] && self.alive[j]) {
+                        continue;
+                    }
+                    let p = &self.particles;
+                    let g = p.vel[i] - p.vel[j];
+                    let p12 =
+                        PI / 4.0 * (p.diameter[i] + p.diameter[j]).powi(2) * g.norm() * dt / v_cell;
+                    self.p12_max = self.p12_max.max(p12);
+                    if p12 > 1.0 {
+                        self.counts.p12_above_one += 1;
+                    }
+                    if rng.gen::<f64>() >= p12 || g.norm() == 0.0 {
+                        continue;
+                    }
+                    let n = disc_normal(&g, &mut rng);
+                    self.stochastic_outcome(i, j, n);
+                }
+            }
+        }
+    }
+
+    fn stochastic_outcome(&mut self, i: usize, j: usize, n: Vec3) {
+        let p = &self.particles;
+        let (di, dj) = (p.diameter[i], p.diameter[j]);
+        let contact = Contact {
+            n,
+            v1: p.vel[i],
+            v2: p.vel[j],
+            m1: self.settings.material.mass(di),
+            m2: self.settings.material.mass(dj),
+        };
+        let v_cr = self.critical_velocity(di, dj);
+        if self.settings.agglomeration && contact.normal_speed() <= v_cr {
+            let i_survives = di > dj || (di == dj && p.id[i] < p.id[j]);
+            let (a, b) = if i_survives { (i, j) } else { (j, i) };
+            let r_ab = self.settings.bx.min_image(&p.pos[a], &p.pos[b]);
+            let m = merge(
+                p.diameter[a],
+                p.diameter[b],
+                &p.vel[a],
+                &p.vel[b],
+                &p.us[a],
+                &p.us[b],
+                &r_ab,
+            );
+            self.counts.collisions += 1;
+            self.counts.agglomerations += 1;
+            self.events.push(CollisionEvent {
+                time: self.time + self.settings.dt,
+                step: self.step,
+                id1: p.id[i],
+                id2: p.id[j],
+                d1: di,
+                d2: dj,
+                normal_velocity: contact.normal_speed(),
+                tangential_velocity: contact.tangential_speed(),
+                critical_velocity: v_cr,
+                outcome: Outcome::Agglomeration,
+                survivor: Some(p.id[a]),
+                diameter_after: m.diameter,
+            });
+            let pos = self.settings.bx.wrap(p.pos[a] + m.offset_from_1);
+            let q = &mut self.particles;
+            q.pos[a] = pos;
+            q.vel[a] = m.velocity;
+            q.us[a] = m.fluid_velocity;
+            q.diameter[a] = m.diameter;
+            self.alive[b] = false;
+            self.sum_d += m.diameter - di - dj;
+            self.n_alive -= 1;
+        } else {
+            let rebound = friction_collision(
+                &contact,
+                self.settings.material.restitution,
+                self.settings.material.friction,
+            );
+            self.record_friction(i, j, self.settings.dt, &contact, v_cr, rebound.regime);
+            self.particles.vel[i] = rebound.v1;
+            self.particles.vel[j] = rebound.v2;
+        }
+    }
+
+    /// Removes absorbed particles, deferred to one point in the step.
+    fn stage_compact(&mut self) {
+        if self.n_alive < self.particles.len() {
+            self.particles.retain(&self.alive);
+        }
+    }
+}
