@@ -352,9 +352,17 @@ impl Case {
             key: String::new(),
             message,
         };
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| file_err(format!("not valid TOML: {}", e.message())))?;
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+            let at = line.map(|l| format!(" at line {l}")).unwrap_or_default();
+            let what = e
+                .message()
+                .lines()
+                .map(str::trim)
+                .collect::<Vec<_>>()
+                .join("; ");
+            file_err(format!("not valid TOML{at}: {what}"))
+        })?;
         for o in overrides {
             apply_override(&mut table, o).map_err(|message| CaseError {
                 origin: format!("{origin} (--set {o})"),
@@ -391,11 +399,7 @@ impl Case {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(err(
-                    key,
-                    format!("{v}"),
-                    &format!("a positive finite {what}"),
-                ))
+                Err(err(key, num(v), &format!("a positive finite {what}")))
             }
         };
         if self.version != SCHEMA_VERSION {
@@ -423,7 +427,7 @@ impl Case {
         if p.diameter_m >= self.domain.edge_m / 4.0 {
             return Err(err(
                 "particles.diameter_m",
-                format!("{}", p.diameter_m),
+                num(p.diameter_m),
                 "a diameter below a quarter of the box edge (domain.edge_m)",
             ));
         }
@@ -443,7 +447,7 @@ impl Case {
         if !(g.velocity_m_s.is_finite() && g.velocity_m_s >= 0.0) {
             return Err(err(
                 "gas.velocity_m_s",
-                format!("{}", g.velocity_m_s),
+                num(g.velocity_m_s),
                 "a non-negative finite bulk velocity in m/s",
             ));
         }
@@ -460,7 +464,7 @@ impl Case {
         if r.dt_s > r.end_time_s {
             return Err(err(
                 "run.dt_s",
-                format!("{}", r.dt_s),
+                num(r.dt_s),
                 &format!(
                     "a time step no longer than run.end_time_s = {}",
                     r.end_time_s
@@ -479,7 +483,7 @@ impl Case {
             (MotionModel::Langevin, Some(s)) => {
                 return Err(err(
                     "motion.velocity_std_m_s",
-                    format!("{s}"),
+                    num(s),
                     "no value: it applies only to motion.model = \"ballistic\" (langevin takes u' from k)",
                 ))
             }
@@ -489,14 +493,14 @@ impl Case {
         if !(c.restitution > 0.0 && c.restitution <= 1.0) {
             return Err(err(
                 "collision.restitution",
-                format!("{}", c.restitution),
+                num(c.restitution),
                 "a restitution coefficient e with 0 < e <= 1",
             ));
         }
         if !(c.friction.is_finite() && c.friction >= 0.0) {
             return Err(err(
                 "collision.friction",
-                format!("{}", c.friction),
+                num(c.friction),
                 "a non-negative finite friction coefficient",
             ));
         }
@@ -515,7 +519,7 @@ impl Case {
         if !(o.interval_s.is_finite() && o.interval_s >= 0.0) {
             return Err(err(
                 "output.interval_s",
-                format!("{}", o.interval_s),
+                num(o.interval_s),
                 "a non-negative interval in s (0 = end time / 20)",
             ));
         }
@@ -580,7 +584,10 @@ impl Case {
         if !(c_t.is_finite() && c_t > 0.0) {
             return Err(err(
                 "turbulence.lagrangian_time_coefficient",
-                format!("value {c_t} is invalid: expected a positive c_T (typically 0.15-0.6)"),
+                format!(
+                    "value {} is invalid: expected a positive c_T (typically 0.15-0.6)",
+                    num(c_t)
+                ),
             ));
         }
         if t.source == TurbulenceSource::Given {
@@ -598,7 +605,10 @@ impl Case {
                     Some(v) if !(v.is_finite() && v > 0.0) => {
                         return Err(err(
                             key,
-                            format!("value {v} is invalid: expected a positive finite value"),
+                            format!(
+                                "value {} is invalid: expected a positive finite value",
+                                num(v)
+                            ),
                         ))
                     }
                     Some(_) => {}
@@ -643,6 +653,15 @@ impl Case {
             self.run.end_time_s / 20.0
         };
         ((interval / self.run.dt_s).round() as u64).clamp(1, self.steps())
+    }
+}
+
+/// A number as a person would write it in a case file.
+fn num(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e6) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

@@ -7,6 +7,7 @@ pub mod config;
 pub mod detection;
 pub mod drag;
 pub mod gas;
+pub mod kinetic;
 pub mod lineage;
 pub mod motion;
 pub mod openfoam;

@@ -125,7 +125,8 @@ fn run(
         progress: !quiet && case.particles.count as u64 * case.steps() > 2_000_000,
         interrupt: Some(&interrupt),
     };
-    let result = sootpath::run::run(&case, &control).map_err(|e| e.to_string())?;
+    let result =
+        sootpath::run::run(&case, &control).map_err(|e| format!("{}: {e}", case_path.display()))?;
     for w in &result.resolved.warnings {
         eprintln!("warning: {w}");
     }
@@ -151,8 +152,9 @@ fn run(
 }
 
 fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), String> {
-    let case = load(case, set)?;
-    let r = sootpath::run::resolve(&case).map_err(|e| e.to_string())?;
+    let case_data = load(case, set)?;
+    let origin = case.map_or("built-in baseline".into(), |p| p.display().to_string());
+    let r = sootpath::run::resolve(&case_data).map_err(|e| format!("{origin}: {e}"))?;
     let (g, t, s) = (&r.settings.gas, &r.turbulence, &r.stokes);
     if json {
         let v =

@@ -64,7 +64,7 @@ pub fn resolve_turbulence(case: &Case, gas: &Gas) -> Result<Turbulence, RunError
                 OpenFoamSampleKind::Average => crate::openfoam::SampleSpec::Average,
             };
             let s = crate::openfoam::read_turbulence(file, &spec)
-                .map_err(|e| RunError(format!("turbulence.file: {e}")))?;
+                .map_err(|e| RunError(format!("key `turbulence.file`: {e}")))?;
             let mut turb =
                 Turbulence::from_k_epsilon("openfoam", s.k_m2_s2, s.epsilon_m2_s3, gas, c_t, re);
             turb.openfoam = Some(serde_json::to_value(&s).expect("sample serialises"));

@@ -1,0 +1,43 @@
+//! Shared helpers of the integration tests.
+#![allow(dead_code)]
+
+use sootpath::config::Case;
+use sootpath::run::{run, RunControl, RunResult};
+use std::path::{Path, PathBuf};
+
+pub fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+pub fn case(path: &str, overrides: &[&str]) -> Case {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Case::load(&repo(path), &o).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn run_case(case: &Case, threads: usize) -> RunResult {
+    run(
+        case,
+        &RunControl {
+            threads,
+            progress: false,
+            interrupt: None,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Reads a CSV into rows of (header -> value) maps.
+pub fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let headers = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            headers
+                .iter()
+                .zip(rec.iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}

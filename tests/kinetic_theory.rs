@@ -1,0 +1,77 @@
+//! Kinetic theory (MODEL.md section 8): `ballistic` motion, elastic
+//! frictionless collisions, no agglomeration; the collision rate of both
+//! `trajectory` and `stochastic` detection must match
+//! N_c = (1/2) n^2 pi d^2 <|w|> g_0 within 3/sqrt(collisions), at two volume
+//! fractions. The swept-sphere gas has excluded volume (Carnahan-Starling g_0);
+//! the stochastic model draws point partners within a cell, so its exact limit
+//! is g_0 = 1 (validation/kinetic-theory/README.md).
+
+mod common;
+use sootpath::kinetic::{collision_rate, contact_g0};
+use std::f64::consts::PI;
+
+fn check(mode: &str, phi: f64) {
+    let n_particles = 20000.0;
+    let d: f64 = 1e-5;
+    let edge = (n_particles * PI / 6.0 * d.powi(3) / phi).cbrt();
+    let case = common::case(
+        "validation/kinetic-theory/case.toml",
+        &[
+            &format!("domain.edge_m={edge}"),
+            &format!("collision.detection=\"{mode}\""),
+        ],
+    );
+    let r = common::run_case(&case, 2);
+    let c = r.sim.counts;
+    assert_eq!(c.agglomerations, 0);
+    assert_eq!(c.collisions, c.friction_collisions);
+    let n = n_particles / edge.powi(3);
+    let g0 = if mode == "trajectory" {
+        contact_g0(phi)
+    } else {
+        1.0
+    };
+    let theory = collision_rate(n, d, 0.1, g0);
+    let measured = c.collisions as f64 / (edge.powi(3) * r.sim.time);
+    let tol = 3.0 / (c.collisions as f64).sqrt();
+    let ratio = measured / theory;
+    eprintln!(
+        "{mode} phi {phi}: {} collisions, measured/theory {ratio:.4} (tolerance {tol:.4})",
+        c.collisions
+    );
+    assert!(
+        (ratio - 1.0).abs() <= tol,
+        "{mode} at phi {phi}: ratio {ratio}, tolerance {tol}"
+    );
+    // Elastic frictionless collisions conserve kinetic energy and momentum exactly.
+    let (p1, ke1) = r.final_momentum_and_energy();
+    assert!((ke1 - r.initial_kinetic_energy).abs() <= 1e-10 * r.initial_kinetic_energy);
+    // Round-off relative to the sum of |m v| (N m sigma).
+    let m = case.particles.density_kg_m3 * PI / 6.0 * d.powi(3);
+    let p_scale = n_particles * m * 0.1;
+    assert!(
+        (p1 - r.initial_momentum).norm() <= 1e-12 * p_scale,
+        "{p1:?} vs {:?}",
+        r.initial_momentum
+    );
+}
+
+#[test]
+fn trajectory_dilute() {
+    check("trajectory", 0.005);
+}
+
+#[test]
+fn trajectory_dense() {
+    check("trajectory", 0.03);
+}
+
+#[test]
+fn stochastic_dilute() {
+    check("stochastic", 0.005);
+}
+
+#[test]
+fn stochastic_dense() {
+    check("stochastic", 0.03);
+}
