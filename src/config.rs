@@ -292,6 +292,9 @@ pub struct OutputSpec {
     /// Bin width of the size distributions, m.
     #[serde(default = "default_bin")]
     pub size_bin_width_m: f64,
+    /// Interval between ParaView particle snapshots (`vtk/*.vtp` and `particles.pvd`), s; 0 = none.
+    #[serde(default)]
+    pub vtk_interval_s: f64,
 }
 
 fn default_bin() -> f64 {
@@ -303,6 +306,7 @@ impl Default for OutputSpec {
         OutputSpec {
             interval_s: 0.0,
             size_bin_width_m: default_bin(),
+            vtk_interval_s: 0.0,
         }
     }
 }
@@ -386,6 +390,12 @@ impl Case {
             })?;
         case.validate(&origin)?;
         Ok(case)
+    }
+
+    /// Validates a case that did not come from a file (e.g. the `case` of a
+    /// run's summary.json); `origin` names it in errors.
+    pub fn check(&self, origin: &str) -> Result<(), CaseError> {
+        self.validate(origin)
     }
 
     /// Checks every value against what the physics needs.
@@ -528,6 +538,13 @@ impl Case {
             o.size_bin_width_m,
             "bin width in m",
         )?;
+        if !(o.vtk_interval_s.is_finite() && o.vtk_interval_s >= 0.0) {
+            return Err(err(
+                "output.vtk_interval_s",
+                num(o.vtk_interval_s),
+                "a non-negative interval in s (0 = no ParaView snapshots)",
+            ));
+        }
         Ok(())
     }
 
@@ -643,6 +660,13 @@ impl Case {
     /// Number of time steps: end time over dt, rounded to the nearest whole step.
     pub fn steps(&self) -> u64 {
         ((self.run.end_time_s / self.run.dt_s).round() as u64).max(1)
+    }
+
+    /// Steps between ParaView snapshots, or None when they are off.
+    pub fn vtk_every(&self) -> Option<u64> {
+        (self.output.vtk_interval_s > 0.0).then(|| {
+            ((self.output.vtk_interval_s / self.run.dt_s).round() as u64).clamp(1, self.steps())
+        })
     }
 
     /// Steps between outputs.

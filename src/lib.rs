@@ -19,3 +19,4 @@ pub mod rng;
 pub mod run;
 pub mod simulation;
 pub mod turbulence;
+pub mod vtk;

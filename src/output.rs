@@ -64,7 +64,24 @@ fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
     write_csv(&dir.join("events.csv"), &event_rows(r))?;
     write_csv(&dir.join("particles.csv"), &particle_rows(r))?;
     write_csv(&dir.join("lineage.csv"), &lineage_rows(r))?;
+    write_paraview(dir, r)?;
     Ok(())
+}
+
+/// `vtk/particles_<step>.vtp` per snapshot and `particles.pvd` listing them.
+fn write_paraview(dir: &Path, r: &RunResult) -> Result<(), String> {
+    if r.particle_snapshots.is_empty() {
+        return Ok(());
+    }
+    let vtk_dir = dir.join("vtk");
+    fs::create_dir(&vtk_dir).map_err(|e| format!("cannot create {}: {e}", vtk_dir.display()))?;
+    let mut entries = Vec::new();
+    for s in &r.particle_snapshots {
+        let file = format!("particles_{:06}.vtp", s.step);
+        crate::vtk::write_snapshot(&vtk_dir.join(&file), s)?;
+        entries.push((s.time_s, format!("vtk/{file}")));
+    }
+    crate::vtk::write_pvd(&dir.join("particles.pvd"), &entries)
 }
 
 fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> {

@@ -206,6 +206,71 @@ pub struct SizeSnapshot {
     pub counts: Vec<u64>,
 }
 
+/// Every particle at one moment, for the ParaView snapshots (`output.vtk_interval_s`).
+#[derive(Debug, Clone, Default)]
+pub struct ParticleSnapshot {
+    pub step: u64,
+    pub time_s: f64,
+    pub id: Vec<u32>,
+    /// Position wrapped into the box, m.
+    pub pos: Vec<[f64; 3]>,
+    /// Velocity relative to the mean flow, m/s.
+    pub vel: Vec<[f64; 3]>,
+    pub diameter_m: Vec<f64>,
+    /// Fate so far: 0 = untouched (has absorbed nothing yet), 1 = grower.
+    /// Absorbed particles are no longer in the snapshot.
+    pub fate: Vec<u8>,
+    /// Particles absorbed directly so far.
+    pub absorbed_direct: Vec<u32>,
+}
+
+/// Takes snapshots at a fixed step interval, keeping per-id merge counts up
+/// to date from the event list.
+struct Snapshotter {
+    every: u64,
+    absorbed_direct: Vec<u32>,
+    events_seen: usize,
+    snapshots: Vec<ParticleSnapshot>,
+}
+
+impl Snapshotter {
+    fn new(every: u64, n: usize) -> Snapshotter {
+        Snapshotter {
+            every,
+            absorbed_direct: vec![0; n],
+            events_seen: 0,
+            snapshots: Vec::new(),
+        }
+    }
+
+    fn take(&mut self, sim: &Simulation, last_step: u64) {
+        for e in &sim.events[self.events_seen..] {
+            if let Some(s) = e.survivor {
+                self.absorbed_direct[s as usize] += 1;
+            }
+        }
+        self.events_seen = sim.events.len();
+        if sim.step % self.every != 0 && sim.step != last_step {
+            return;
+        }
+        let p = &sim.particles;
+        let merged: Vec<u32> =
+            p.id.iter()
+                .map(|&i| self.absorbed_direct[i as usize])
+                .collect();
+        self.snapshots.push(ParticleSnapshot {
+            step: sim.step,
+            time_s: sim.time,
+            id: p.id.clone(),
+            pos: p.pos.iter().map(|x| [x.x, x.y, x.z]).collect(),
+            vel: p.vel.iter().map(|v| [v.x, v.y, v.z]).collect(),
+            diameter_m: p.diameter.clone(),
+            fate: merged.iter().map(|&m| u8::from(m > 0)).collect(),
+            absorbed_direct: merged,
+        });
+    }
+}
+
 /// Everything a finished run hands to the writers.
 pub struct RunResult {
     pub case: Case,
@@ -220,6 +285,8 @@ pub struct RunResult {
     pub bin_origin_m: f64,
     pub bin_width_m: f64,
     pub lineage: Lineage,
+    /// ParaView snapshots; empty unless `output.vtk_interval_s` > 0.
+    pub particle_snapshots: Vec<ParticleSnapshot>,
     pub threads: usize,
     pub wall_time_s: f64,
 }
@@ -277,14 +344,29 @@ fn sample(sim: &Simulation, last: &Counts) -> Sample {
 
 /// Runs a case to its end time.
 pub fn run(case: &Case, control: &RunControl) -> Result<RunResult, RunError> {
+    run_observed(case, control, &mut |_| {})
+}
+
+/// Runs a case to its end time, handing the simulation to `observer` once
+/// before the first step and after every step (read-only, so the run is the
+/// same as without it: e.g. `sootpath story` records trajectories this way).
+pub fn run_observed(
+    case: &Case,
+    control: &RunControl,
+    observer: &mut (dyn FnMut(&Simulation) + Send),
+) -> Result<RunResult, RunError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(control.threads)
         .build()
         .map_err(|e| RunError(format!("cannot start {} threads: {e}", control.threads)))?;
-    pool.install(|| run_in_pool(case, control))
+    pool.install(|| run_in_pool(case, control, observer))
 }
 
-fn run_in_pool(case: &Case, control: &RunControl) -> Result<RunResult, RunError> {
+fn run_in_pool(
+    case: &Case,
+    control: &RunControl,
+    observer: &mut (dyn FnMut(&Simulation) + Send),
+) -> Result<RunResult, RunError> {
     let started = std::time::Instant::now();
     let resolved = resolve(case)?;
     let bx = resolved.settings.bx;
@@ -314,6 +396,13 @@ fn run_in_pool(case: &Case, control: &RunControl) -> Result<RunResult, RunError>
     let mut samples = vec![sample(&sim, &Counts::default())];
     let mut snapshots = vec![snapshot(&sim, origin, width)];
     let mut last = sim.counts;
+    let mut snapshotter = case
+        .vtk_every()
+        .map(|every| Snapshotter::new(every, initial_diameters.len()));
+    if let Some(s) = &mut snapshotter {
+        s.take(&sim, steps);
+    }
+    observer(&sim);
     let bar = control.progress.then(|| {
         let b = indicatif::ProgressBar::new(steps);
         b.set_style(
@@ -333,6 +422,10 @@ fn run_in_pool(case: &Case, control: &RunControl) -> Result<RunResult, RunError>
             )));
         }
         sim.advance().map_err(|e| RunError(e.0))?;
+        observer(&sim);
+        if let Some(s) = &mut snapshotter {
+            s.take(&sim, steps);
+        }
         if sim.step % every == 0 || sim.step == steps {
             samples.push(sample(&sim, &last));
             snapshots.push(snapshot(&sim, origin, width));
@@ -371,6 +464,7 @@ fn run_in_pool(case: &Case, control: &RunControl) -> Result<RunResult, RunError>
         bin_origin_m: origin,
         bin_width_m: width,
         lineage,
+        particle_snapshots: snapshotter.map(|s| s.snapshots).unwrap_or_default(),
         threads: control.threads,
         wall_time_s: started.elapsed().as_secs_f64(),
     })
