@@ -55,6 +55,36 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a parameter sweep: every case into DIR/runs/<name>/, then DIR/results.csv,
+    /// DIR/stats.csv and the sweep's figures in DIR/figures/. Rerunning resumes: cases
+    /// whose run directory has a summary.json are skipped.
+    Sweep {
+        /// The sweep file (TOML; see cases/paper/*.toml).
+        sweep: PathBuf,
+        /// Output directory of the sweep.
+        #[arg(long)]
+        out: PathBuf,
+        /// Threads in all, shared out between concurrent cases (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print every case's index, name and overrides, and run nothing.
+        #[arg(long)]
+        list: bool,
+        /// Run only case I (e.g. a Slurm job-array task: --index $SLURM_ARRAY_TASK_ID);
+        /// the tables are left to a later --collect.
+        #[arg(long, value_name = "I")]
+        index: Option<usize>,
+        /// Run nothing: rebuild the tables and figures from the finished run directories.
+        #[arg(long)]
+        collect: bool,
+        /// Override a case key in every case (before the varied keys), e.g.
+        /// --set collision.detection=paper.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Only errors and the final line.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 const BASELINE: &str = include_str!("../cases/paper/baseline.toml");
@@ -72,6 +102,16 @@ fn main() -> ExitCode {
             quiet,
         } => run(&case, &out, set, seed, threads, force, quiet),
         Command::Turbulence { case, set, json } => turbulence(case.as_deref(), &set, json),
+        Command::Sweep {
+            sweep,
+            out,
+            threads,
+            list,
+            index,
+            collect,
+            set,
+            quiet,
+        } => sweep_command(&sweep, &out, threads, list, index, collect, &set, quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -147,6 +187,118 @@ fn run(
             result.wall_time_s,
             out.display()
         );
+    }
+    Ok(())
+}
+
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    // A second Ctrl-C while the first is honoured kills the process as usual.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    interrupt
+}
+
+fn all_threads(threads: Option<usize>) -> Result<usize, String> {
+    let t = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if t == 0 {
+        return Err("--threads must be at least 1".into());
+    }
+    Ok(t)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sweep_command(
+    path: &Path,
+    out: &Path,
+    threads: Option<usize>,
+    list: bool,
+    index: Option<usize>,
+    collect: bool,
+    set: &[String],
+    quiet: bool,
+) -> Result<(), String> {
+    use sootpath::sweep;
+    let sw = sweep::Sweep::load(path, set)?;
+    if list {
+        println!("{:>5}  {:<48}  overrides", "index", "name");
+        for c in &sw.cases {
+            println!("{:>5}  {:<48}  {}", c.index, c.name, c.overrides.join(" "));
+        }
+        return Ok(());
+    }
+    let mut failed_now = Vec::new();
+    if !collect {
+        let interrupt = interrupt_flag();
+        let control = sweep::SweepControl {
+            threads: all_threads(threads)?,
+            only: index,
+            interrupt: Some(&interrupt),
+            quiet,
+        };
+        let started = std::time::Instant::now();
+        let o = sweep::run_sweep(&sw, out, &control)?;
+        if !quiet {
+            eprintln!(
+                "ran {}, skipped {} already finished, {} failed; {:.1} s",
+                o.ran,
+                o.skipped,
+                o.failed.len(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+        if o.interrupted {
+            return Err(format!(
+                "interrupted: finished cases are kept in {}; rerun the same command to resume",
+                out.join("runs").display()
+            ));
+        }
+        failed_now = o.failed;
+        if index.is_some() {
+            return match failed_now.first() {
+                Some((name, e)) => Err(format!("case {name} failed: {e}")),
+                None => Ok(()),
+            };
+        }
+    }
+    let rows = sweep::collect(&sw, out)?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    sweep::write_tables(&sw, &rows, out)?;
+    let figures = sootpath::plot::draw_figures(&sw, &rows, out)?;
+    let ok = rows
+        .iter()
+        .filter(|r| r.status == sweep::Status::Ok)
+        .count();
+    let failed: Vec<_> = rows
+        .iter()
+        .filter(|r| matches!(r.status, sweep::Status::Failed(_)))
+        .collect();
+    let pending = rows.len() - ok - failed.len();
+    if !quiet || !failed.is_empty() {
+        eprintln!(
+            "{ok} of {} cases finished, {} failed, {pending} pending; tables in {}, {} figure files in {}",
+            rows.len(),
+            failed.len(),
+            out.join("results.csv").display(),
+            figures.len(),
+            out.join("figures").display()
+        );
+    }
+    if !failed.is_empty() || !failed_now.is_empty() {
+        let names: Vec<&str> = failed
+            .iter()
+            .map(|r| sw.cases[r.case].name.as_str())
+            .collect();
+        return Err(format!(
+            "{} case(s) failed ({}); their errors are in results.csv and runs/<name>.error; \
+             rerunning the sweep retries them",
+            names.len(),
+            names.join(", ")
+        ));
     }
     Ok(())
 }
