@@ -19,6 +19,7 @@ pub mod plot;
 pub mod rng;
 pub mod run;
 pub mod simulation;
+pub mod story;
 pub mod sweep;
 pub mod turbulence;
 pub mod vtk;

@@ -85,6 +85,27 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The growth story of the largest (or a given) particle of a finished run directory:
+    /// whom it absorbed and when, its diameter after each merge, its lineage tree and the
+    /// three growth-path counts; and, from an exact re-run of the recorded case, the
+    /// trajectories of it and its constituents (CSV and VTK polylines).
+    Story {
+        /// A finished run directory (from `sootpath run` or DIR/runs/<name> of a sweep).
+        dir: PathBuf,
+        /// The particle id (default: the largest survivor).
+        #[arg(long)]
+        particle: Option<u32>,
+        /// Prefix of the files written (default: DIR/story_<id>): <prefix>_story.csv,
+        /// _lineage.csv, _growth_paths.csv, _trajectories.csv, _trajectories.vtp.
+        #[arg(long, value_name = "FILE_PREFIX")]
+        out: Option<PathBuf>,
+        /// Threads of the re-run (results do not depend on it; default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Skip the re-run: no trajectories.
+        #[arg(long)]
+        no_trajectories: bool,
+    },
 }
 
 const BASELINE: &str = include_str!("../cases/paper/baseline.toml");
@@ -112,6 +133,13 @@ fn main() -> ExitCode {
             set,
             quiet,
         } => sweep_command(&sweep, &out, threads, list, index, collect, &set, quiet),
+        Command::Story {
+            dir,
+            particle,
+            out,
+            threads,
+            no_trajectories,
+        } => story_command(&dir, particle, out, threads, no_trajectories),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -299,6 +327,36 @@ fn sweep_command(
             names.len(),
             names.join(", ")
         ));
+    }
+    Ok(())
+}
+
+fn story_command(
+    dir: &Path,
+    particle: Option<u32>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    no_trajectories: bool,
+) -> Result<(), String> {
+    use sootpath::story;
+    let run = story::load_run_dir(dir)?;
+    let s = story::story(&run, particle)?;
+    print!("{}", s.text());
+    let prefix = out.unwrap_or_else(|| dir.join(format!("story_{}", s.history.id)));
+    let mut files = story::write_story(&s, &prefix)?;
+    if !no_trajectories {
+        let t = story::trace(&run, &s, all_threads(threads)?)?;
+        println!(
+            "\nRe-run reproduced the recorded {} collisions and {} events exactly; trajectories of {} particles recorded.",
+            run.summary["counts"]["collisions"],
+            run.events.len(),
+            t.ids.len()
+        );
+        files.extend(story::write_trajectories(&s, &t, &prefix)?);
+    }
+    println!("\nWritten:");
+    for f in files {
+        println!("  {}", f.display());
     }
     Ok(())
 }

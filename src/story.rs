@@ -1,0 +1,564 @@
+//! The growth story of one particle of a finished run (`sootpath story`): the
+//! particles it absorbed, when, its diameter after each merge, its whole
+//! lineage tree, and the three growth-path categories of the paper (Figs.
+//! 10-11). Its trajectory and those of its constituents come from re-running
+//! the resolved case of summary.json with an observer: runs are exactly
+//! reproducible, so the re-run is checked against the recorded counts and
+//! events and refused if it differs.
+
+use crate::config::Case;
+use crate::lineage::{Fate, History, Lineage, Merge};
+use crate::periodic::{PeriodicBox, Vec3};
+use crate::run::{run_observed, RunControl};
+use crate::simulation::{CollisionEvent, Outcome, Simulation};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// What a run directory holds that a story needs.
+pub struct RunDir {
+    pub dir: PathBuf,
+    pub summary: serde_json::Value,
+    pub case: Case,
+    pub events: Vec<CollisionEvent>,
+    pub initial_diameters: Vec<f64>,
+    pub lineage: Lineage,
+}
+
+#[derive(Deserialize)]
+struct EventCsv {
+    time_s: f64,
+    step: u64,
+    id1: u32,
+    id2: u32,
+    d1_m: f64,
+    d2_m: f64,
+    normal_velocity_m_s: f64,
+    tangential_velocity_m_s: f64,
+    critical_velocity_m_s: f64,
+    outcome: String,
+    survivor_id: Option<u32>,
+    diameter_after_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+struct ParticleCsv {
+    id: u32,
+    initial_diameter_m: f64,
+}
+
+fn read_csv<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<T>, String> {
+    let mut r =
+        csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    r.deserialize()
+        .collect::<Result<Vec<T>, _>>()
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Reads summary.json, events.csv and particles.csv of a run directory.
+pub fn load_run_dir(dir: &Path) -> Result<RunDir, String> {
+    let summary_path = dir.join("summary.json");
+    let text = fs::read_to_string(&summary_path).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (expected a finished run directory written by `sootpath run` or `sootpath sweep`)",
+            summary_path.display()
+        )
+    })?;
+    let summary: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not valid JSON: {e}", summary_path.display()))?;
+    let origin = format!("{} (key `case`)", summary_path.display());
+    let case: Case = serde_json::from_value(summary["case"].clone())
+        .map_err(|e| format!("{origin}: not a case this sootpath reads: {e}"))?;
+    case.check(&origin).map_err(|e| e.to_string())?;
+    let mut events = Vec::new();
+    for e in read_csv::<EventCsv>(&dir.join("events.csv"))? {
+        let outcome = match e.outcome.as_str() {
+            "agglomeration" => Outcome::Agglomeration,
+            "friction_sliding" => Outcome::FrictionSliding,
+            "friction_non_sliding" => Outcome::FrictionNonSliding,
+            other => {
+                return Err(format!(
+                    "{}: unknown outcome `{other}`",
+                    dir.join("events.csv").display()
+                ))
+            }
+        };
+        events.push(CollisionEvent {
+            time: e.time_s,
+            step: e.step,
+            id1: e.id1,
+            id2: e.id2,
+            d1: e.d1_m,
+            d2: e.d2_m,
+            normal_velocity: e.normal_velocity_m_s,
+            tangential_velocity: e.tangential_velocity_m_s,
+            critical_velocity: e.critical_velocity_m_s,
+            outcome,
+            survivor: e.survivor_id,
+            diameter_after: e.diameter_after_m.unwrap_or(f64::NAN),
+        });
+    }
+    let mut particles = read_csv::<ParticleCsv>(&dir.join("particles.csv"))?;
+    particles.sort_by_key(|p| p.id);
+    if particles
+        .iter()
+        .enumerate()
+        .any(|(i, p)| p.id as usize != i)
+    {
+        return Err(format!(
+            "{}: expected one row for every id from 0 to N-1",
+            dir.join("particles.csv").display()
+        ));
+    }
+    let initial_diameters: Vec<f64> = particles.iter().map(|p| p.initial_diameter_m).collect();
+    let lineage = Lineage::build(&initial_diameters, &events);
+    Ok(RunDir {
+        dir: dir.to_path_buf(),
+        summary,
+        case,
+        events,
+        initial_diameters,
+        lineage,
+    })
+}
+
+/// One particle's growth story.
+#[derive(Debug, Clone)]
+pub struct Story {
+    pub history: History,
+    /// Every merge of its tree: (depth, parent id, merge), depth-first in time order.
+    pub tree: Vec<(usize, u32, Merge)>,
+    /// The particle and every initial particle in its tree.
+    pub members: Vec<u32>,
+    /// Initial particles each direct absorption brought with it (itself included).
+    pub brought: Vec<usize>,
+    pub untouched: usize,
+    pub grower: usize,
+    pub absorbed: usize,
+    pub end_time_s: f64,
+}
+
+/// The story of `particle`, or of the largest survivor.
+pub fn story(run: &RunDir, particle: Option<u32>) -> Result<Story, String> {
+    let l = &run.lineage;
+    let h = match particle {
+        Some(id) => l.histories.get(id as usize).ok_or_else(|| {
+            format!(
+                "--particle {id}: the run has ids 0 to {}",
+                l.histories.len().saturating_sub(1)
+            )
+        })?,
+        None => l.largest(),
+    };
+    let tree = l.tree(h.id);
+    let mut members = vec![h.id];
+    members.extend(tree.iter().map(|(_, _, m)| m.absorbed_id));
+    let brought = h
+        .merges
+        .iter()
+        .map(|m| 1 + l.histories[m.absorbed_id as usize].absorbed_total)
+        .collect();
+    Ok(Story {
+        history: h.clone(),
+        tree,
+        members,
+        brought,
+        untouched: l.count(Fate::Untouched),
+        grower: l.count(Fate::Grower),
+        absorbed: l.count(Fate::Absorbed),
+        end_time_s: run.summary["run"]["end_time_s"]
+            .as_f64()
+            .unwrap_or(run.case.run.end_time_s),
+    })
+}
+
+impl Story {
+    /// The story as text, in the paper's words where it can.
+    pub fn text(&self) -> String {
+        let h = &self.history;
+        let um = |d: f64| d * 1e6;
+        let mut s = String::new();
+        let ids: Vec<String> = h.merges.iter().map(|m| m.absorbed_id.to_string()).collect();
+        s.push_str(&format!(
+            "Particle {} ({:.3} um at t = 0) is {}.\n",
+            h.id,
+            um(h.initial_diameter_m),
+            match h.fate {
+                Fate::Untouched => "untouched: it never agglomerated".to_string(),
+                Fate::Grower => "a grower: it survived, having absorbed others".to_string(),
+                Fate::Absorbed => format!(
+                    "absorbed: particle {} took it in at {:.4e} s",
+                    h.absorbed_by.unwrap_or(0),
+                    h.absorbed_at_s.unwrap_or(f64::NAN)
+                ),
+            }
+        ));
+        if let Some(last) = h.merges.last() {
+            s.push_str(&format!(
+                "It agglomerated {} times, with particles {}, and reached {:.3} um at {:.4e} s \
+                 ({} initial particles in all besides itself){}.\n",
+                h.merges.len(),
+                ids.join(", "),
+                um(last.diameter_after_m),
+                last.time_s,
+                h.absorbed_total,
+                if h.fate == Fate::Absorbed {
+                    String::new()
+                } else {
+                    format!(
+                        "; no agglomeration after that until the end ({:.4e} s)",
+                        self.end_time_s
+                    )
+                }
+            ));
+            s.push_str("\n  #   time (s)      absorbed id  its d (um)  brought  d after (um)\n");
+            for (k, m) in h.merges.iter().enumerate() {
+                s.push_str(&format!(
+                    "  {:<3} {:<13.5e} {:<12} {:<11.3} {:<8} {:.3}\n",
+                    k + 1,
+                    m.time_s,
+                    m.absorbed_id,
+                    um(m.absorbed_diameter_m),
+                    self.brought[k],
+                    um(m.diameter_after_m)
+                ));
+            }
+            if self.tree.len() > h.merges.len() {
+                s.push_str("\nLineage tree (indent = depth; a child's own absorptions before it was taken in):\n");
+            } else {
+                s.push_str(
+                    "\nLineage tree (every absorbed particle was a single initial particle):\n",
+                );
+            }
+            for (depth, parent, m) in &self.tree {
+                s.push_str(&format!(
+                    "  {}{} <- {} at {:.4e} s ({:.3} um -> {:.3} um)\n",
+                    "  ".repeat(depth - 1),
+                    parent,
+                    m.absorbed_id,
+                    m.time_s,
+                    um(m.absorbed_diameter_m),
+                    um(m.diameter_after_m)
+                ));
+            }
+        }
+        let n = (self.untouched + self.grower + self.absorbed) as f64;
+        s.push_str(&format!(
+            "\nGrowth paths of all {} initial particles (the paper's three types):\n  \
+             1. untouched (never agglomerated):             {:>8} ({:.2} %)\n  \
+             2. growers (absorbed smaller ones, survived):  {:>8} ({:.2} %)\n  \
+             3. absorbed (taken in by a larger particle):   {:>8} ({:.2} %)\n",
+            n as usize,
+            self.untouched,
+            100.0 * self.untouched as f64 / n,
+            self.grower,
+            100.0 * self.grower as f64 / n,
+            self.absorbed,
+            100.0 * self.absorbed as f64 / n,
+        ));
+        s
+    }
+}
+
+#[derive(Serialize)]
+struct MergeRow {
+    order: usize,
+    time_s: f64,
+    absorbed_id: u32,
+    absorbed_diameter_m: f64,
+    initial_particles_brought: usize,
+    diameter_after_m: f64,
+}
+
+#[derive(Serialize)]
+struct TreeRow {
+    depth: usize,
+    parent_id: u32,
+    child_id: u32,
+    time_s: f64,
+    child_diameter_m: f64,
+    parent_diameter_after_m: f64,
+}
+
+#[derive(Serialize)]
+struct PathRow {
+    category: &'static str,
+    count: usize,
+    meaning: &'static str,
+}
+
+#[derive(Serialize)]
+struct TrajectoryRow {
+    id: u32,
+    role: &'static str,
+    step: u64,
+    time_s: f64,
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    diameter_m: f64,
+}
+
+fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<(), String> {
+    let err = |e: csv::Error| format!("cannot write {}: {e}", path.display());
+    let mut w = csv::Writer::from_path(path).map_err(err)?;
+    for r in rows {
+        w.serialize(r).map_err(err)?;
+    }
+    w.flush()
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn with_suffix(prefix: &Path, suffix: &str) -> PathBuf {
+    let mut s = prefix.as_os_str().to_owned();
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// Writes `<prefix>_story.csv`, `<prefix>_lineage.csv` and `<prefix>_growth_paths.csv`.
+pub fn write_story(story: &Story, prefix: &Path) -> Result<Vec<PathBuf>, String> {
+    if let Some(parent) = prefix.parent().filter(|p| !p.as_os_str().is_empty()) {
+        fs::create_dir_all(parent)
+            .map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+    }
+    let h = &story.history;
+    let merges: Vec<MergeRow> = h
+        .merges
+        .iter()
+        .enumerate()
+        .map(|(k, m)| MergeRow {
+            order: k + 1,
+            time_s: m.time_s,
+            absorbed_id: m.absorbed_id,
+            absorbed_diameter_m: m.absorbed_diameter_m,
+            initial_particles_brought: story.brought[k],
+            diameter_after_m: m.diameter_after_m,
+        })
+        .collect();
+    let tree: Vec<TreeRow> = story
+        .tree
+        .iter()
+        .map(|(depth, parent, m)| TreeRow {
+            depth: *depth,
+            parent_id: *parent,
+            child_id: m.absorbed_id,
+            time_s: m.time_s,
+            child_diameter_m: m.absorbed_diameter_m,
+            parent_diameter_after_m: m.diameter_after_m,
+        })
+        .collect();
+    let paths = [
+        PathRow {
+            category: "untouched",
+            count: story.untouched,
+            meaning: "never agglomerated with any particle",
+        },
+        PathRow {
+            category: "grower",
+            count: story.grower,
+            meaning: "agglomerated with smaller particles and survived, larger",
+        },
+        PathRow {
+            category: "absorbed",
+            count: story.absorbed,
+            meaning: "agglomerated by a larger particle at some moment",
+        },
+    ];
+    let files = [
+        with_suffix(prefix, "_story.csv"),
+        with_suffix(prefix, "_lineage.csv"),
+        with_suffix(prefix, "_growth_paths.csv"),
+    ];
+    write_csv(&files[0], &merges)?;
+    write_csv(&files[1], &tree)?;
+    write_csv(&files[2], &paths)?;
+    Ok(files.to_vec())
+}
+
+/// Positions of a set of ids after every step, unwrapped across the periodic
+/// faces (each step's move is far below half the box, so the minimum image of
+/// successive wrapped positions is the true move).
+pub struct Tracker {
+    bx: PeriodicBox,
+    slot: HashMap<u32, usize>,
+    last: Vec<Option<Vec3>>,
+    unwrapped: Vec<Vec3>,
+    /// Per id: (step, time, unwrapped position, diameter).
+    pub points: Vec<Vec<(u64, f64, Vec3, f64)>>,
+}
+
+impl Tracker {
+    pub fn new(ids: &[u32], bx: PeriodicBox) -> Tracker {
+        Tracker {
+            bx,
+            slot: ids.iter().enumerate().map(|(k, &id)| (id, k)).collect(),
+            last: vec![None; ids.len()],
+            unwrapped: vec![Vec3::zeros(); ids.len()],
+            points: vec![Vec::new(); ids.len()],
+        }
+    }
+
+    pub fn observe(&mut self, sim: &Simulation) {
+        let p = &sim.particles;
+        for (i, id) in p.id.iter().enumerate() {
+            if let Some(&k) = self.slot.get(id) {
+                let x = p.pos[i];
+                self.unwrapped[k] = match self.last[k] {
+                    None => x,
+                    Some(prev) => self.unwrapped[k] + self.bx.min_image(&prev, &x),
+                };
+                self.last[k] = Some(x);
+                self.points[k].push((sim.step, sim.time, self.unwrapped[k], p.diameter[i]));
+            }
+        }
+    }
+}
+
+/// The trajectories of a story's members from a re-run of the recorded case.
+pub struct Trajectories {
+    pub ids: Vec<u32>,
+    pub points: Vec<Vec<(u64, f64, Vec3, f64)>>,
+}
+
+/// Re-runs the case of `run` recording the members' positions; refuses a
+/// re-run that does not reproduce the recorded counts and events.
+pub fn trace(run: &RunDir, story: &Story, threads: usize) -> Result<Trajectories, String> {
+    let mut case = run.case.clone();
+    // Snapshots do not change the physics; the re-run needs none.
+    case.output.vtk_interval_s = 0.0;
+    let ids = story.members.clone();
+    let bx = PeriodicBox::new(case.domain.edge_m);
+    let mut tracker = Tracker::new(&ids, bx);
+    let control = RunControl {
+        threads,
+        progress: false,
+        interrupt: None,
+    };
+    let r = run_observed(&case, &control, &mut |sim| tracker.observe(sim)).map_err(|e| {
+        format!(
+            "re-running the case of {}: {e}",
+            run.dir.join("summary.json").display()
+        )
+    })?;
+    let c = &r.sim.counts;
+    let rec = &run.summary["counts"];
+    let recorded = |k: &str| rec[k].as_u64().unwrap_or(u64::MAX);
+    let mut diffs = Vec::new();
+    for (k, v) in [
+        ("collisions", c.collisions),
+        ("agglomerations", c.agglomerations),
+        ("friction_collisions", c.friction_collisions),
+    ] {
+        if recorded(k) != v {
+            diffs.push(format!("{k}: recorded {}, re-run {v}", recorded(k)));
+        }
+    }
+    if r.sim.events.len() != run.events.len() {
+        diffs.push(format!(
+            "events: recorded {}, re-run {}",
+            run.events.len(),
+            r.sim.events.len()
+        ));
+    }
+    // The same contact, whichever of the pair is listed first.
+    let key = |e: &CollisionEvent| (e.step, e.id1.min(e.id2), e.id1.max(e.id2), e.outcome);
+    let first_diff = r
+        .sim
+        .events
+        .iter()
+        .zip(&run.events)
+        .position(|(a, b)| key(a) != key(b));
+    if let Some(k) = first_diff {
+        let (a, b) = (&run.events[k], &r.sim.events[k]);
+        diffs.push(format!(
+            "event {k}: recorded ids {}-{} {} at step {}, re-run ids {}-{} {} at step {}",
+            a.id1,
+            a.id2,
+            a.outcome.name(),
+            a.step,
+            b.id1,
+            b.id2,
+            b.outcome.name(),
+            b.step
+        ));
+    }
+    if !diffs.is_empty() {
+        return Err(format!(
+            "the re-run of the case in {} does not reproduce the recorded run ({}): trajectories from it would \
+             not be this run's; was the run written by another sootpath version (it says {}, this is {})?",
+            run.dir.join("summary.json").display(),
+            diffs.join("; "),
+            run.summary["run"]["version"],
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    let mut points = tracker.points;
+    align_images(story, &ids, &mut points, bx.edge);
+    Ok(Trajectories { ids, points })
+}
+
+/// Shifts each absorbed member's trajectory by whole box edges so that it
+/// ends beside its absorber (they met across a periodic face perhaps), parents
+/// before children, so the tree is drawn in one piece.
+fn align_images(story: &Story, ids: &[u32], points: &mut [Vec<(u64, f64, Vec3, f64)>], edge: f64) {
+    let slot: HashMap<u32, usize> = ids.iter().enumerate().map(|(k, &id)| (id, k)).collect();
+    for (_, parent, m) in &story.tree {
+        let (Some(&pk), Some(&ck)) = (slot.get(parent), slot.get(&m.absorbed_id)) else {
+            continue;
+        };
+        let Some(&(step, _, cx, _)) = points[ck].last() else {
+            continue;
+        };
+        let Some(&(_, _, px, _)) = points[pk].iter().find(|q| q.0 == step) else {
+            continue;
+        };
+        let shift = (px - cx).map(|d| (d / edge).round() * edge);
+        if shift != Vec3::zeros() {
+            for q in &mut points[ck] {
+                q.2 += shift;
+            }
+        }
+    }
+}
+
+/// Writes `<prefix>_trajectories.csv` and `<prefix>_trajectories.vtp` (polylines).
+pub fn write_trajectories(
+    story: &Story,
+    t: &Trajectories,
+    prefix: &Path,
+) -> Result<Vec<PathBuf>, String> {
+    let mut rows = Vec::new();
+    let mut lines = Vec::new();
+    for (id, pts) in t.ids.iter().zip(&t.points) {
+        let role = if *id == story.history.id {
+            "tracked"
+        } else {
+            "constituent"
+        };
+        for &(step, time, x, d) in pts {
+            rows.push(TrajectoryRow {
+                id: *id,
+                role,
+                step,
+                time_s: time,
+                x_m: x.x,
+                y_m: x.y,
+                z_m: x.z,
+                diameter_m: d,
+            });
+        }
+        lines.push(crate::vtk::Polyline {
+            id: *id,
+            points: pts
+                .iter()
+                .map(|&(_, time, x, d)| (time, [x.x, x.y, x.z], d))
+                .collect(),
+        });
+    }
+    let csv = with_suffix(prefix, "_trajectories.csv");
+    let vtp = with_suffix(prefix, "_trajectories.vtp");
+    write_csv(&csv, &rows)?;
+    crate::vtk::write_polylines(&vtp, &lines)?;
+    Ok(vec![csv, vtp])
+}
