@@ -1,7 +1,8 @@
 //! Speed of the step (issue 2): the paper's largest case, N = 1e5 for 100
 //! steps with `langevin` + `trajectory`, and N = 1e6 at the same volume
 //! fraction (box scaled up). Prints wall time and cost per particle-step.
-//! Run with `cargo bench --bench scaling` (optionally `-- --threads N`).
+//! Run with `cargo bench --bench scaling` (options after `--`: `--threads N`,
+//! `--steps N`, `--quick` for N = 1e5 only).
 
 use sootpath::config::Case;
 use sootpath::run::{run, RunControl};
@@ -16,6 +17,12 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let quick = args.iter().any(|a| a == "--quick");
+    let steps: u64 = args
+        .iter()
+        .position(|a| a == "--steps")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100);
     let base = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/paper/baseline.toml");
     let mut per_step = Vec::new();
     let sizes: &[(u64, f64)] = if quick {
@@ -27,7 +34,7 @@ fn main() {
         let overrides = vec![
             format!("particles.count={n}"),
             format!("domain.edge_m={edge}"),
-            "run.end_time_s=5e-4".to_string(),
+            format!("run.end_time_s={}", steps as f64 * 5e-6),
         ];
         let case = Case::load(std::path::Path::new(base), &overrides).expect("benchmark case");
         let started = Instant::now();
@@ -51,6 +58,7 @@ fn main() {
             cost * 1e9,
             r.sim.counts.collisions
         );
+        println!("    stage wall times, s: {:?}", r.sim.stage_times);
     }
     if per_step.len() == 2 {
         println!(

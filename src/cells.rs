@@ -16,6 +16,8 @@ pub struct CellGrid {
     items: Vec<u32>,
     /// Cell of each particle.
     cell_of: Vec<u32>,
+    /// Position of each particle in `items`.
+    slot: Vec<u32>,
 }
 
 impl CellGrid {
@@ -39,13 +41,23 @@ impl CellGrid {
         }
         self.items.clear();
         self.items.resize(positions.len(), 0);
-        // Fill cursor per cell reuses the counts: walk particles in index order so
-        // each cell's list is ascending, which fixes the pair order for any thread count.
-        let mut cursor: Vec<u32> = self.start[..cells].to_vec();
+        // Walk particles in index order so each cell's list is ascending, which
+        // fixes the pair order for any thread count. `slot` first serves as the
+        // fill cursor of each cell.
+        self.slot.clear();
+        self.slot.extend_from_slice(&self.start[..cells]);
         for (i, &c) in self.cell_of.iter().enumerate() {
-            let slot = &mut cursor[c as usize];
-            self.items[*slot as usize] = i as u32;
-            *slot += 1;
+            let at = self.slot[c as usize];
+            self.items[at as usize] = i as u32;
+            self.slot[c as usize] += 1;
+        }
+        self.slot.clear();
+        if n < 3 {
+            // Only grids too small for the half stencil look particles up by index.
+            self.slot.resize(positions.len(), 0);
+            for (k, &i) in self.items.iter().enumerate() {
+                self.slot[i as usize] = k as u32;
+            }
         }
     }
 
@@ -75,6 +87,17 @@ impl CellGrid {
         &self.items[self.cell_range(c)]
     }
 
+    /// All particle indices in cell order.
+    pub fn order(&self) -> &[u32] {
+        &self.items
+    }
+
+    /// Where particle `i` lies in the cell-ordered list (grids of fewer than 3
+    /// cells an edge only).
+    pub fn slot_of(&self, i: usize) -> usize {
+        self.slot[i] as usize
+    }
+
     /// Where cell `c`'s particles lie in the cell-ordered list.
     pub fn cell_range(&self, c: usize) -> std::ops::Range<usize> {
         self.start[c] as usize..self.start[c + 1] as usize
@@ -90,17 +113,27 @@ impl CellGrid {
         [c / (n * n), (c / n) % n, c % n]
     }
 
-    /// The 13 neighbour cells of flat cell `c` that come after it in a fixed
-    /// half stencil, each with the image shift to add to a position in that cell
-    /// so that it is seen from cell `c` across any periodic face. Together with
-    /// the pairs inside `c`, visiting these finds every pair of neighbouring cells
-    /// exactly once. Needs at least 3 cells per edge.
-    pub fn half_stencil(&self, c: usize) -> [(usize, Vec3); 13] {
+    /// Number of rows: lines of cells along z, one per (x, y).
+    pub fn row_count(&self) -> usize {
+        self.n * self.n
+    }
+
+    /// For each particle (slot `a`) in row `row`, calls `f(a, slots, shift)` for
+    /// contiguous ranges of slots that together hold every particle of its half
+    /// stencil (the 13 forward neighbour cells, and the later particles of its
+    /// own cell), with the image shift to add to their positions. Cells along a
+    /// row are contiguous in the cell-ordered list, so each range covers up to
+    /// three cells at once. Needs at least 3 cells per edge.
+    pub fn for_each_half_stencil_in_row(
+        &self,
+        row: usize,
+        mut f: impl FnMut(usize, std::ops::Range<usize>, Vec3),
+    ) {
         debug_assert!(self.n >= 3);
         let n = self.n;
         let edge = self.h * n as f64;
-        let [x, y, z] = [c / (n * n), (c / n) % n, c % n];
-        let step = |c: usize, d: i32| -> (usize, f64) {
+        let (x, y) = (row / n, row % n);
+        let wrap = |c: usize, d: i32| -> (usize, f64) {
             match d {
                 -1 if c == 0 => (n - 1, -edge),
                 -1 => (c - 1, 0.0),
@@ -109,14 +142,41 @@ impl CellGrid {
                 _ => (c, 0.0),
             }
         };
-        let mut out = [(0usize, Vec3::zeros()); 13];
-        for (k, d) in HALF_STENCIL.iter().enumerate() {
-            let (cx, sx) = step(x, d[0]);
-            let (cy, sy) = step(y, d[1]);
-            let (cz, sz) = step(z, d[2]);
-            out[k] = ((cx * n + cy) * n + cz, Vec3::new(sx, sy, sz));
+        // The four forward rows, with their shifts in x and y.
+        let rows = [(0, 1), (1, -1), (1, 0), (1, 1)].map(|(dx, dy)| {
+            let (cx, sx) = wrap(x, dx);
+            let (cy, sy) = wrap(y, dy);
+            ((cx * n + cy) * n, sx, sy)
+        });
+        let own = row * n;
+        let start = |c: usize| self.start[c] as usize;
+        for z in 0..n {
+            for a in start(own + z)..start(own + z + 1) {
+                // Own row: the rest of this cell, then cell z + 1.
+                if z + 1 < n {
+                    f(a, a + 1..start(own + z + 2), Vec3::zeros());
+                } else {
+                    f(a, a + 1..start(own + z + 1), Vec3::zeros());
+                    f(a, start(own)..start(own + 1), Vec3::new(0.0, 0.0, edge));
+                }
+                for &(base, sx, sy) in &rows {
+                    let shift = Vec3::new(sx, sy, 0.0);
+                    if z == 0 {
+                        f(
+                            a,
+                            start(base + n - 1)..start(base + n),
+                            Vec3::new(sx, sy, -edge),
+                        );
+                        f(a, start(base)..start(base + 2), shift);
+                    } else if z == n - 1 {
+                        f(a, start(base + n - 2)..start(base + n), shift);
+                        f(a, start(base)..start(base + 1), Vec3::new(sx, sy, edge));
+                    } else {
+                        f(a, start(base + z - 1)..start(base + z + 2), shift);
+                    }
+                }
+            }
         }
-        out
     }
 
     /// Calls `f` for every particle in the cells within `layers` cells of
@@ -149,24 +209,6 @@ impl CellGrid {
     }
 }
 
-/// Offsets of the half stencil: the 13 of the 26 neighbours lexicographically
-/// after (0, 0, 0).
-const HALF_STENCIL: [[i32; 3]; 13] = [
-    [0, 0, 1],
-    [0, 1, -1],
-    [0, 1, 0],
-    [0, 1, 1],
-    [1, -1, -1],
-    [1, -1, 0],
-    [1, -1, 1],
-    [1, 0, -1],
-    [1, 0, 0],
-    [1, 0, 1],
-    [1, 1, -1],
-    [1, 1, 0],
-    [1, 1, 1],
-];
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,23 +240,43 @@ mod tests {
     }
 
     #[test]
-    fn half_stencil_covers_each_neighbour_pair_once() {
-        let n = 5;
-        let pts: Vec<Vec3> = Vec::new();
+    fn row_stencil_finds_each_neighbouring_pair_once() {
+        // Random points; every pair in neighbouring cells must come up exactly once.
+        use rand::Rng;
+        let mut rng = crate::rng::stream(5, crate::rng::Purpose::Placement, 0, 0);
+        let n = 4;
+        let pts: Vec<Vec3> = (0..300)
+            .map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen()))
+            .collect();
         let mut g = CellGrid::default();
         g.build(&pts, n, 1.0);
-        let mut pairs = std::collections::HashSet::new();
-        for c in 0..g.cell_count() {
-            for (nc, shift) in g.half_stencil(c) {
-                assert!(pairs.insert((c.min(nc), c.max(nc))), "pair {c}-{nc} twice");
-                // The shift is non-zero exactly on the axes that wrapped.
-                let (a, b) = (g.coords_of_cell(c), g.coords_of_cell(nc));
-                for k in 0..3 {
-                    let wrapped = (a[k] as i64 - b[k] as i64).abs() > 1;
-                    assert_eq!(wrapped, shift[k] != 0.0);
+        let mut found = std::collections::HashMap::new();
+        for row in 0..g.row_count() {
+            g.for_each_half_stencil_in_row(row, |a, slots, shift| {
+                for b in slots {
+                    let (i, j) = (g.items[a], g.items[b]);
+                    // The shifted position is the minimum image (cells are 0.25 wide).
+                    let r = pts[j as usize] + shift - pts[i as usize];
+                    assert!(r.iter().all(|c| c.abs() < 0.5 + 1e-12), "{r:?}");
+                    *found.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+                }
+            });
+        }
+        let near = |a: [usize; 3], b: [usize; 3]| {
+            (0..3).all(|k| {
+                let d = (a[k] as i64 - b[k] as i64).rem_euclid(n as i64);
+                d <= 1 || d == n as i64 - 1
+            })
+        };
+        let mut expected = 0;
+        for i in 0..pts.len() {
+            for j in i + 1..pts.len() {
+                if near(g.coords_of(i), g.coords_of(j)) {
+                    expected += 1;
+                    assert_eq!(found.get(&(i as u32, j as u32)), Some(&1), "pair {i} {j}");
                 }
             }
         }
-        assert_eq!(pairs.len(), g.cell_count() * 13);
+        assert_eq!(found.len(), expected);
     }
 }

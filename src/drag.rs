@@ -8,7 +8,14 @@ use serde::Serialize;
 /// Cunningham slip correction C_c = 1 + Kn (1.257 + 0.4 exp(-1.1/Kn)), Kn = 2 lambda / d.
 pub fn cunningham(diameter_m: f64, mean_free_path_m: f64) -> f64 {
     let kn = 2.0 * mean_free_path_m / diameter_m;
-    1.0 + kn * (1.257 + 0.4 * (-1.1 / kn).exp())
+    // For micron particles exp(-1.1/Kn) is below 1e-17 of 1.257: skipping it is
+    // exact to round-off and saves an exp per particle and step.
+    let tail = if 1.1 / kn > 40.0 {
+        0.0
+    } else {
+        0.4 * (-1.1 / kn).exp()
+    };
+    1.0 + kn * (1.257 + tail)
 }
 
 /// Particle relaxation time tau_p = rho_p d^2 C_c / (18 mu f), with the

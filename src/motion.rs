@@ -27,17 +27,20 @@ pub struct Path {
     /// Relaxation time, s; infinite for ballistic motion.
     pub tau: f64,
     pub disp: Vec3,
+    /// exp(-(dt - t0)/tau): how much of v0 - u_s is left at the end of the step.
+    pub decay: f64,
 }
 
 impl Path {
     /// A path starting at time `t0` (s into a step of length `dt`).
     pub fn start(t0: f64, off0: Vec3, v0: Vec3, us: Vec3, tau: f64, dt: f64) -> Path {
         let span = dt - t0;
-        let disp = if tau.is_infinite() {
-            v0 * span
+        let (disp, decay) = if tau.is_infinite() {
+            (v0 * span, 1.0)
         } else {
             // x(n+1) - x(n) = u_s dt + (v(n) - u_s) tau_p (1 - exp(-dt/tau_p))
-            us * span + (v0 - us) * (-tau * (-span / tau).exp_m1())
+            let em1 = (-span / tau).exp_m1();
+            (us * span + (v0 - us) * (-tau * em1), 1.0 + em1)
         };
         Path {
             t0,
@@ -46,6 +49,7 @@ impl Path {
             us,
             tau,
             disp,
+            decay,
         }
     }
 
@@ -88,6 +92,11 @@ impl Path {
         }
     }
 
+    /// The particle's velocity at the end of the step.
+    pub fn end_velocity(&self) -> Vec3 {
+        self.us + (self.v0 - self.us) * self.decay
+    }
+
     /// Largest distance of the path from the start-of-step position.
     pub fn extent(&self) -> f64 {
         self.off0.norm().max((self.off0 + self.disp).norm())
@@ -108,6 +117,7 @@ mod tests {
         let expect = dt - tau * (1.0 - (-2.0f64).exp());
         assert!((p.disp.x - expect).abs() < 1e-15);
         assert!((p.velocity_at(dt).x - (1.0 - (-2.0f64).exp())).abs() < 1e-15);
+        assert!((p.end_velocity() - p.velocity_at(dt)).norm() < 1e-15);
         // Splitting the step in two gives the same end point and velocity.
         let first = Path::start(0.0, Vec3::zeros(), Vec3::zeros(), us, tau, dt / 2.0);
         let second = Path::start(

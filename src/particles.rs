@@ -133,6 +133,21 @@ impl Particles {
         keep(&mut self.diameter, alive);
     }
 
+    /// Rearranges storage so that slot k holds the particle that was at
+    /// `order[k]`; `scratch` is reused storage of the same kind.
+    pub fn permute(&mut self, order: &[u32], scratch: &mut Particles) {
+        fn gather<T: Copy>(src: &[T], order: &[u32], dst: &mut Vec<T>) {
+            dst.clear();
+            dst.extend(order.iter().map(|&i| src[i as usize]));
+        }
+        gather(&self.id, order, &mut scratch.id);
+        gather(&self.pos, order, &mut scratch.pos);
+        gather(&self.vel, order, &mut scratch.vel);
+        gather(&self.us, order, &mut scratch.us);
+        gather(&self.diameter, order, &mut scratch.diameter);
+        std::mem::swap(self, scratch);
+    }
+
     /// Sum of d^3; total volume is pi/6 times this.
     pub fn sum_d3(&self) -> f64 {
         self.diameter.iter().map(|d| d * d * d).sum()

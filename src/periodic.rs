@@ -21,8 +21,19 @@ impl PeriodicBox {
 
     /// Wraps a position into [0, edge) on every axis.
     pub fn wrap(&self, x: Vec3) -> Vec3 {
+        let l = self.edge;
         x.map(|c| {
-            let w = c.rem_euclid(self.edge);
+            // Particles move far less than a box edge in a step: one shift suffices.
+            if (0.0..l).contains(&c) {
+                return c;
+            }
+            if (-l..0.0).contains(&c) && c + l < l {
+                return c + l;
+            }
+            if (l..2.0 * l).contains(&c) {
+                return c - l;
+            }
+            let w = c.rem_euclid(l);
             // rem_euclid can return exactly `edge` for tiny negative inputs.
             if w >= self.edge {
                 0.0

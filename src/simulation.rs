@@ -21,6 +21,7 @@ use serde::Serialize;
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 use std::f64::consts::PI;
+use std::time::Instant;
 
 /// How pairs are found to collide (MODEL.md section 5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,6 +100,18 @@ pub struct Counts {
     pub p12_above_one: u64,
 }
 
+/// Wall time spent in each stage of the step so far, s (ARCHITECTURE: rapier's
+/// counters). Describes the machine, not the result.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StageTimes {
+    pub paths: f64,
+    pub cells: f64,
+    pub pairs: f64,
+    pub contacts: f64,
+    pub end_positions: f64,
+    pub compact: f64,
+}
+
 /// A stage failed in a way the user must hear about.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulationError(pub String);
@@ -147,18 +160,23 @@ impl Ord for Candidate {
     }
 }
 
-/// What the pair search reads of a particle, stored in cell order.
-#[derive(Debug, Clone, Copy)]
+/// What the pair search reads of the particles, in cell order (slot k is
+/// the k-th particle of the cell-ordered list).
+#[derive(Debug, Default)]
 struct Packed {
-    pos: Vec3,
-    disp: Vec3,
-    radius: f64,
-    index: u32,
+    /// Start-of-step position and reach (radius + |step displacement|), m.
+    near: Vec<(Vec3, f64)>,
+    disp: Vec<Vec3>,
+    radius: Vec<f64>,
+    /// Storage index.
+    index: Vec<u32>,
 }
 
 /// Work is split into this many chunks for the parallel stages, independent
 /// of the thread count, so results never depend on it.
 const CHUNKS: usize = 64;
+/// Steps between re-sorts of particle storage by position.
+const REORDER_EVERY: u64 = 16;
 /// Guard against inelastic collapse (endless contacts in one step).
 const MAX_EVENTS_PER_PARTICLE_STEP: usize = 50;
 
@@ -172,13 +190,16 @@ pub struct Simulation {
     pub events: Vec<CollisionEvent>,
     /// Largest P_12 seen in `stochastic` mode.
     pub p12_max: f64,
+    pub stage_times: StageTimes,
     // Scratch, reused every step.
     paths: Vec<Path>,
     alive: Vec<bool>,
     version: Vec<u32>,
     grid: CellGrid,
+    order_grid: CellGrid,
+    scratch: Particles,
     chunk_candidates: Vec<Vec<Candidate>>,
-    packed: Vec<Packed>,
+    packed: Packed,
     heap: BinaryHeap<Reverse<Candidate>>,
     /// Sum of alive diameters (for eq. (2)'s domain-mean d_p) and alive count.
     sum_d: f64,
@@ -229,12 +250,15 @@ impl Simulation {
             counts: Counts::default(),
             events: Vec::new(),
             p12_max: 0.0,
+            stage_times: StageTimes::default(),
             paths: Vec::with_capacity(n),
             alive: Vec::with_capacity(n),
             version: Vec::with_capacity(n),
             grid: CellGrid::default(),
+            order_grid: CellGrid::default(),
+            scratch: Particles::default(),
             chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
-            packed: Vec::with_capacity(n),
+            packed: Packed::default(),
             heap: BinaryHeap::new(),
         }
     }
@@ -246,20 +270,34 @@ impl Simulation {
 
     /// Advances one time step.
     pub fn advance(&mut self) -> Result<(), SimulationError> {
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot += (now - clock).as_secs_f64();
+            clock = now;
+        };
         self.stage_paths();
+        lap(&mut self.stage_times.paths);
         match self.settings.detection {
             DetectionMode::Trajectory | DetectionMode::Paper => {
                 self.stage_cells_for_trajectories()?;
+                lap(&mut self.stage_times.cells);
                 self.stage_candidate_pairs();
+                lap(&mut self.stage_times.pairs);
                 self.stage_contacts_in_time_order()?;
+                lap(&mut self.stage_times.contacts);
                 self.stage_end_positions();
+                lap(&mut self.stage_times.end_positions);
             }
             DetectionMode::Stochastic { cells_per_edge } => {
                 self.stage_end_positions();
+                lap(&mut self.stage_times.end_positions);
                 self.stage_stochastic_collisions(cells_per_edge);
+                lap(&mut self.stage_times.contacts);
             }
         }
         self.stage_compact();
+        lap(&mut self.stage_times.compact);
         self.step += 1;
         self.time = self.step as f64 * self.settings.dt;
         Ok(())
@@ -271,9 +309,22 @@ impl Simulation {
         let (dt, seed, step, gas, rho_p) =
             (s.dt, s.seed, self.step, s.gas, s.material.density_kg_m3);
         let motion = s.motion;
+        // The OU memory factor R = exp(-dt/T_L) and the noise amplitude are the
+        // same for every particle.
+        let (r, noise) = match motion {
+            Motion::Langevin {
+                u_rms,
+                lagrangian_time,
+            } => {
+                let r = (-dt / lagrangian_time).exp();
+                (r, u_rms * (1.0 - r * r).sqrt())
+            }
+            Motion::Ballistic { .. } => (1.0, 0.0),
+        };
         let p = &mut self.particles;
         let n = p.len();
-        self.paths.clear();
+        // Every entry is overwritten below: only the length needs setting.
+        self.paths.truncate(n);
         self.paths.resize(
             n,
             Path::start(
@@ -295,18 +346,14 @@ impl Simulation {
                     .zip(p.diameter.par_iter()),
             )
             .for_each(|((path, us), ((&v, &id), &d))| match motion {
-                Motion::Langevin {
-                    u_rms,
-                    lagrangian_time,
-                } => {
-                    let r = (-dt / lagrangian_time).exp();
+                Motion::Langevin { .. } => {
                     let mut rng = stream(seed, Purpose::FluidVelocity, id as u64, step);
                     let xi = Vec3::new(
                         rng.sample(StandardNormal),
                         rng.sample(StandardNormal),
                         rng.sample(StandardNormal),
                     );
-                    *us = *us * r + xi * (u_rms * (1.0 - r * r).sqrt());
+                    *us = *us * r + xi * noise;
                     let tau = relaxation_time(d, rho_p, (*us - v).norm(), &gas);
                     *path = Path::start(0.0, Vec3::zeros(), v, *us, tau, dt);
                 }
@@ -340,86 +387,92 @@ impl Simulation {
                 self.step, self.ext_max, self.settings.dt, needed, edge
             )));
         }
-        // About one particle a cell keeps both the cell count and the pair count near N.
+        // Cells as small as the contact reach allows, but no more than about 2
+        // per particle: the row-wise stencil makes empty cells nearly free.
         let by_size = (edge / needed).floor() as usize;
-        let by_count = ((p.len() as f64).cbrt().floor() as usize).max(1);
+        let by_count = ((2.0 * p.len() as f64).cbrt().floor() as usize).max(1);
         self.grid.build(&p.pos, by_size.min(by_count).max(1), edge);
         Ok(())
     }
 
     /// Every pair in neighbouring cells, tested over the whole step, in
-    /// parallel over fixed chunks of cells. The inner loops read a packed copy
-    /// of position, displacement and radius in cell order, for cache locality.
+    /// parallel over fixed chunks of cells. The inner loops read, in cell
+    /// order for cache locality, only a position and a reach (radius plus step
+    /// displacement): pairs farther apart than their reaches cannot touch, which
+    /// rejects almost all of them before the swept-sphere test.
     fn stage_candidate_pairs(&mut self) {
         let (p, paths, grid, dt) = (&self.particles, &self.paths, &self.grid, self.settings.dt);
         let bx = &self.settings.bx;
-        self.packed.clear();
-        self.packed.extend(
-            (0..grid.cell_count())
-                .flat_map(|c| grid.cell(c))
-                .map(|&i| Packed {
-                    pos: p.pos[i as usize],
-                    disp: paths[i as usize].disp,
-                    radius: 0.5 * p.diameter[i as usize],
-                    index: i,
-                }),
-        );
-        let packed = &self.packed;
-        let test = |a: &Packed, b: &Packed, r: Vec3, out: &mut Vec<Candidate>| {
-            if let Some(s) = swept_contact(&r, &(b.disp - a.disp), a.radius + b.radius) {
-                let (i, j) = (a.index.min(b.index), a.index.max(b.index));
+        let pk = &mut self.packed;
+        pk.near.clear();
+        pk.disp.clear();
+        pk.radius.clear();
+        pk.index.clear();
+        for c in 0..grid.cell_count() {
+            for &i in grid.cell(c) {
+                let i = i as usize;
+                let radius = 0.5 * p.diameter[i];
+                pk.near.push((p.pos[i], radius + paths[i].disp.norm()));
+                pk.disp.push(paths[i].disp);
+                pk.radius.push(radius);
+                pk.index.push(i as u32);
+            }
+        }
+        let pk = &self.packed;
+        // Slots a and b, b's position seen from a's cell: r from a to b.
+        let test = |a: usize, b: usize, r: Vec3, out: &mut Vec<Candidate>| {
+            let w = pk.disp[b] - pk.disp[a];
+            if let Some(s) = swept_contact(&r, &w, pk.radius[a] + pk.radius[b]) {
+                let (i, j) = (pk.index[a], pk.index[b]);
                 out.push(Candidate {
                     t: s * dt,
-                    i,
-                    j,
+                    i: i.min(j),
+                    j: i.max(j),
                     vi: 0,
                     vj: 0,
                 });
             }
         };
-        let cells = grid.cell_count();
-        let chunk = cells.div_ceil(CHUNKS).max(1);
+        let reachable = |a: usize, b: usize, r: &Vec3| {
+            let reach = pk.near[a].1 + pk.near[b].1;
+            r.norm_squared() <= reach * reach
+        };
         let small_grid = grid.cells_per_edge() < 3;
+        let rows = grid.row_count();
+        let chunk = rows.div_ceil(CHUNKS).max(1);
         self.chunk_candidates
             .par_iter_mut()
             .enumerate()
             .for_each(|(k, out)| {
                 out.clear();
-                for c in (k * chunk)..((k + 1) * chunk).min(cells) {
-                    let own = &packed[grid.cell_range(c)];
-                    if own.is_empty() {
-                        continue;
-                    }
-                    if small_grid {
-                        // Fewer than 3 cells an edge: the half stencil would repeat cells.
-                        for a in own {
-                            grid.for_each_near(grid.coords_of(a.index as usize), 1, |j| {
-                                if j > a.index {
-                                    let b = Packed {
-                                        pos: p.pos[j as usize],
-                                        disp: paths[j as usize].disp,
-                                        radius: 0.5 * p.diameter[j as usize],
-                                        index: j,
-                                    };
-                                    test(a, &b, bx.min_image(&a.pos, &b.pos), out);
+                if small_grid {
+                    // Fewer than 3 cells an edge: the half stencil would repeat cells,
+                    // so visit each particle's unique neighbours instead.
+                    let slots =
+                        grid.cell_count().min(k * chunk)..grid.cell_count().min((k + 1) * chunk);
+                    for c in slots {
+                        for a in grid.cell_range(c) {
+                            let i = pk.index[a];
+                            grid.for_each_near(grid.coords_of(i as usize), 1, |j| {
+                                if j > i {
+                                    let r = bx.min_image(&p.pos[i as usize], &p.pos[j as usize]);
+                                    test(a, grid.slot_of(j as usize), r, out);
                                 }
                             });
                         }
-                        continue;
                     }
-                    for (x, a) in own.iter().enumerate() {
-                        for b in &own[x + 1..] {
-                            test(a, b, b.pos - a.pos, out);
-                        }
-                    }
-                    for (nc, shift) in grid.half_stencil(c) {
-                        for b in &packed[grid.cell_range(nc)] {
-                            let xb = b.pos + shift;
-                            for a in own {
-                                test(a, b, xb - a.pos, out);
+                    return;
+                }
+                for row in (k * chunk)..((k + 1) * chunk).min(rows) {
+                    grid.for_each_half_stencil_in_row(row, |a, slots, shift| {
+                        let xa = pk.near[a].0 - shift;
+                        for b in slots {
+                            let r = pk.near[b].0 - xa;
+                            if reachable(a, b, &r) {
+                                test(a, b, r, out);
                             }
                         }
-                    }
+                    });
                 }
             });
         self.heap.clear();
@@ -677,7 +730,7 @@ impl Simulation {
 
     /// Positions and velocities at the end of the step.
     fn stage_end_positions(&mut self) {
-        let (dt, bx) = (self.settings.dt, self.settings.bx);
+        let bx = self.settings.bx;
         let p = &mut self.particles;
         p.pos
             .par_iter_mut()
@@ -685,7 +738,7 @@ impl Simulation {
             .zip(self.paths.par_iter())
             .for_each(|((x, v), q)| {
                 *x = bx.wrap(*x + q.off0 + q.disp);
-                *v = q.velocity_at(dt);
+                *v = q.end_velocity();
             });
     }
 
@@ -796,9 +849,21 @@ impl Simulation {
     }
 
     /// Removes absorbed particles, deferred to one point in the step.
+    /// Every few steps, also sorts storage by a coarse cell of the new
+    /// positions (about 8 particles a cell), so the gathers of the following
+    /// steps walk memory nearly in order. The order depends on positions
+    /// only, never on thread count.
     fn stage_compact(&mut self) {
         if self.n_alive < self.particles.len() {
             self.particles.retain(&self.alive);
         }
+        if !self.step.is_multiple_of(REORDER_EVERY) {
+            return;
+        }
+        let coarse = ((self.particles.len() as f64 / 8.0).cbrt().floor() as usize).max(1);
+        self.order_grid
+            .build(&self.particles.pos, coarse, self.settings.bx.edge);
+        self.particles
+            .permute(self.order_grid.order(), &mut self.scratch);
     }
 }
