@@ -195,6 +195,8 @@ pub struct Simulation {
     paths: Vec<Path>,
     alive: Vec<bool>,
     version: Vec<u32>,
+    /// Largest distance of each path from its start-of-step position, m.
+    extent: Vec<f64>,
     grid: CellGrid,
     order_grid: CellGrid,
     scratch: Particles,
@@ -254,6 +256,7 @@ impl Simulation {
             paths: Vec::with_capacity(n),
             alive: Vec::with_capacity(n),
             version: Vec::with_capacity(n),
+            extent: Vec::with_capacity(n),
             grid: CellGrid::default(),
             order_grid: CellGrid::default(),
             scratch: Particles::default(),
@@ -372,11 +375,11 @@ impl Simulation {
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
         let p = &self.particles;
         self.d_max = p.diameter.iter().cloned().fold(0.0, f64::max);
-        self.ext_max = self
-            .paths
-            .par_iter()
-            .map(|q| q.disp.norm())
-            .reduce(|| 0.0, f64::max);
+        self.extent.clear();
+        self.extent.extend(self.paths.iter().map(|q| q.disp.norm()));
+        self.extent.clear();
+        self.extent.extend(self.paths.iter().map(|q| q.disp.norm()));
+        self.ext_max = self.extent.iter().cloned().fold(0.0, f64::max);
         let edge = self.settings.bx.edge;
         let needed = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9);
         if 2.0 * needed >= edge {
@@ -412,7 +415,7 @@ impl Simulation {
             for &i in grid.cell(c) {
                 let i = i as usize;
                 let radius = 0.5 * p.diameter[i];
-                pk.near.push((p.pos[i], radius + paths[i].disp.norm()));
+                pk.near.push((p.pos[i], radius + self.extent[i]));
                 pk.disp.push(paths[i].disp);
                 pk.radius.push(radius);
                 pk.index.push(i as u32);
@@ -569,7 +572,8 @@ impl Simulation {
                 let v0 = q.velocity_at(t) + (new - old);
                 self.paths[k] = Path::start(t, off, v0, q.us, q.tau, dt);
                 self.version[k] += 1;
-                self.ext_max = self.ext_max.max(self.paths[k].extent());
+                self.extent[k] = self.paths[k].extent();
+                self.ext_max = self.ext_max.max(self.extent[k]);
             }
             self.retest(i, None, t);
             self.retest(j, Some(i), t);
@@ -685,7 +689,8 @@ impl Simulation {
         self.sum_d += m.diameter - di - dj;
         self.n_alive -= 1;
         self.d_max = self.d_max.max(m.diameter);
-        self.ext_max = self.ext_max.max(self.paths[a].extent());
+        self.extent[a] = self.paths[a].extent();
+        self.ext_max = self.ext_max.max(self.extent[a]);
         self.retest(a, None, t);
     }
 
@@ -695,11 +700,13 @@ impl Simulation {
         let dt = self.settings.dt;
         let p = &self.particles;
         let pa = self.paths[a];
-        let reach = pa.extent() + self.ext_max + 0.5 * (p.diameter[a] + self.d_max);
+        let ext_a = self.extent[a];
+        let reach = ext_a + self.ext_max + 0.5 * (p.diameter[a] + self.d_max);
         let layers = (reach / self.grid.cell_edge()).ceil() as usize;
         let (oa, wa) = (pa.offset_at(t, dt), pa.remaining_from(t, dt));
-        let (paths, alive, version, bx, heap) = (
+        let (paths, extent, alive, version, bx, heap) = (
             &self.paths,
+            &self.extent,
             &self.alive,
             &self.version,
             &self.settings.bx,
@@ -711,10 +718,16 @@ impl Simulation {
                 if j == a || !alive[j] || Some(j) == skip {
                     return;
                 }
-                let q = paths[j];
-                let r = bx.min_image(&p.pos[a], &p.pos[j]) + q.offset_at(t, dt) - oa;
-                let w = q.remaining_from(t, dt) - wa;
+                // Each path stays within its extent of its start-of-step position.
+                let home = bx.min_image(&p.pos[a], &p.pos[j]);
                 let contact = 0.5 * (p.diameter[a] + p.diameter[j]);
+                let far = ext_a + extent[j] + contact;
+                if home.norm_squared() > far * far {
+                    return;
+                }
+                let q = paths[j];
+                let r = home + q.offset_at(t, dt) - oa;
+                let w = q.remaining_from(t, dt) - wa;
                 if let Some(s) = swept_contact(&r, &w, contact) {
                     let (i, k) = if a < j { (a, j) } else { (j, a) };
                     heap.push(Reverse(Candidate {
