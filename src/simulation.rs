@@ -407,20 +407,16 @@ impl Simulation {
         let (p, paths, grid, dt) = (&self.particles, &self.paths, &self.grid, self.settings.dt);
         let bx = &self.settings.bx;
         let pk = &mut self.packed;
-        pk.near.clear();
-        pk.disp.clear();
-        pk.radius.clear();
+        let order = grid.order();
+        let extent = &self.extent;
+        order
+            .par_iter()
+            .map(|&i| (p.pos[i as usize], 0.5 * p.diameter[i as usize] + extent[i as usize]))
+            .collect_into_vec(&mut pk.near);
+        order.par_iter().map(|&i| paths[i as usize].disp).collect_into_vec(&mut pk.disp);
+        order.par_iter().map(|&i| 0.5 * p.diameter[i as usize]).collect_into_vec(&mut pk.radius);
         pk.index.clear();
-        for c in 0..grid.cell_count() {
-            for &i in grid.cell(c) {
-                let i = i as usize;
-                let radius = 0.5 * p.diameter[i];
-                pk.near.push((p.pos[i], radius + self.extent[i]));
-                pk.disp.push(paths[i].disp);
-                pk.radius.push(radius);
-                pk.index.push(i as u32);
-            }
-        }
+        pk.index.extend_from_slice(order);
         let pk = &self.packed;
         // Slots a and b, b's position seen from a's cell: r from a to b.
         let test = |a: usize, b: usize, r: Vec3, out: &mut Vec<Candidate>| {
