@@ -411,10 +411,21 @@ impl Simulation {
         let extent = &self.extent;
         order
             .par_iter()
-            .map(|&i| (p.pos[i as usize], 0.5 * p.diameter[i as usize] + extent[i as usize]))
+            .map(|&i| {
+                (
+                    p.pos[i as usize],
+                    0.5 * p.diameter[i as usize] + extent[i as usize],
+                )
+            })
             .collect_into_vec(&mut pk.near);
-        order.par_iter().map(|&i| paths[i as usize].disp).collect_into_vec(&mut pk.disp);
-        order.par_iter().map(|&i| 0.5 * p.diameter[i as usize]).collect_into_vec(&mut pk.radius);
+        order
+            .par_iter()
+            .map(|&i| paths[i as usize].disp)
+            .collect_into_vec(&mut pk.disp);
+        order
+            .par_iter()
+            .map(|&i| 0.5 * p.diameter[i as usize])
+            .collect_into_vec(&mut pk.radius);
         pk.index.clear();
         pk.index.extend_from_slice(order);
         let pk = &self.packed;
@@ -431,10 +442,6 @@ impl Simulation {
                     vj: 0,
                 });
             }
-        };
-        let reachable = |a: usize, b: usize, r: &Vec3| {
-            let reach = pk.near[a].1 + pk.near[b].1;
-            r.norm_squared() <= reach * reach
         };
         let small_grid = grid.cells_per_edge() < 3;
         let rows = grid.row_count();
@@ -464,11 +471,14 @@ impl Simulation {
                 }
                 for row in (k * chunk)..((k + 1) * chunk).min(rows) {
                     grid.for_each_half_stencil_in_row(row, |a, slots, shift| {
-                        let xa = pk.near[a].0 - shift;
-                        for b in slots {
-                            let r = pk.near[b].0 - xa;
-                            if reachable(a, b, &r) {
-                                test(a, b, r, out);
+                        let (xa, ra) = pk.near[a];
+                        let xa = xa - shift;
+                        let first = slots.start;
+                        for (k, &(xb, rb)) in pk.near[slots].iter().enumerate() {
+                            let r = xb - xa;
+                            let reach = ra + rb;
+                            if r.norm_squared() <= reach * reach {
+                                test(a, first + k, r, out);
                             }
                         }
                     });
