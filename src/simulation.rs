@@ -635,13 +635,56 @@ impl Simulation {
         outcome
     }
 
+    /// The survivor of a merge first: the larger particle, or for equal
+    /// diameters the lower id (MODEL.md section 6).
+    fn survivor_first(&self, i: usize, j: usize) -> (usize, usize) {
+        let p = &self.particles;
+        let (di, dj) = (p.diameter[i], p.diameter[j]);
+        if di > dj || (di == dj && p.id[i] < p.id[j]) {
+            (i, j)
+        } else {
+            (j, i)
+        }
+    }
+
+    /// Counts and logs the agglomeration of i and j at `t` into the step, with
+    /// survivor `a` of new diameter `d_after`.
+    #[allow(clippy::too_many_arguments)]
+    fn record_agglomeration(
+        &mut self,
+        i: usize,
+        j: usize,
+        t: f64,
+        c: &Contact,
+        v_cr: f64,
+        a: usize,
+        d_after: f64,
+    ) {
+        self.counts.collisions += 1;
+        self.counts.agglomerations += 1;
+        let p = &self.particles;
+        self.events.push(CollisionEvent {
+            time: self.time + t,
+            step: self.step,
+            id1: p.id[i],
+            id2: p.id[j],
+            d1: p.diameter[i],
+            d2: p.diameter[j],
+            normal_velocity: c.normal_speed(),
+            tangential_velocity: c.tangential_speed(),
+            critical_velocity: v_cr,
+            outcome: Outcome::Agglomeration,
+            survivor: Some(p.id[a]),
+            diameter_after: d_after,
+        });
+    }
+
     /// Eq. (3) satisfied: the larger particle (equal: the lower id) absorbs the other.
     fn merge_pair(&mut self, i: usize, j: usize, t: f64, c: &Contact, v_cr: f64) {
         let dt = self.settings.dt;
         let p = &self.particles;
         let (di, dj) = (p.diameter[i], p.diameter[j]);
-        let i_survives = di > dj || (di == dj && p.id[i] < p.id[j]);
-        let (a, b) = if i_survives { (i, j) } else { (j, i) };
+        let (a, b) = self.survivor_first(i, j);
         let (pa, pb) = (self.paths[a], self.paths[b]);
         let (oa, ob) = (pa.offset_at(t, dt), pb.offset_at(t, dt));
         let r_ab = self.settings.bx.min_image(&p.pos[a], &p.pos[b]) + ob - oa;
@@ -654,22 +697,7 @@ impl Simulation {
             &pb.us,
             &r_ab,
         );
-        self.counts.collisions += 1;
-        self.counts.agglomerations += 1;
-        self.events.push(CollisionEvent {
-            time: self.time + t,
-            step: self.step,
-            id1: p.id[i],
-            id2: p.id[j],
-            d1: di,
-            d2: dj,
-            normal_velocity: c.normal_speed(),
-            tangential_velocity: c.tangential_speed(),
-            critical_velocity: v_cr,
-            outcome: Outcome::Agglomeration,
-            survivor: Some(p.id[a]),
-            diameter_after: m.diameter,
-        });
+        self.record_agglomeration(i, j, t, c, v_cr, a, m.diameter);
         let tau = if pa.tau.is_infinite() {
             f64::INFINITY
         } else {
@@ -818,8 +846,7 @@ impl Simulation {
         };
         let v_cr = self.critical_velocity(di, dj);
         if self.settings.agglomeration && contact.normal_speed() <= v_cr {
-            let i_survives = di > dj || (di == dj && p.id[i] < p.id[j]);
-            let (a, b) = if i_survives { (i, j) } else { (j, i) };
+            let (a, b) = self.survivor_first(i, j);
             let r_ab = self.settings.bx.min_image(&p.pos[a], &p.pos[b]);
             let m = merge(
                 p.diameter[a],
@@ -830,23 +857,8 @@ impl Simulation {
                 &p.us[b],
                 &r_ab,
             );
-            self.counts.collisions += 1;
-            self.counts.agglomerations += 1;
-            self.events.push(CollisionEvent {
-                time: self.time + self.settings.dt,
-                step: self.step,
-                id1: p.id[i],
-                id2: p.id[j],
-                d1: di,
-                d2: dj,
-                normal_velocity: contact.normal_speed(),
-                tangential_velocity: contact.tangential_speed(),
-                critical_velocity: v_cr,
-                outcome: Outcome::Agglomeration,
-                survivor: Some(p.id[a]),
-                diameter_after: m.diameter,
-            });
             let pos = self.settings.bx.wrap(p.pos[a] + m.offset_from_1);
+            self.record_agglomeration(i, j, self.settings.dt, &contact, v_cr, a, m.diameter);
             let q = &mut self.particles;
             q.pos[a] = pos;
             q.vel[a] = m.velocity;

@@ -84,47 +84,36 @@ fn bad_cases_give_clear_errors() {
     }
 }
 
+/// A tiny baseline run into `out`, with or without --force.
+fn tiny_run(out: &Path, force: bool) -> std::process::Output {
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper/baseline.toml");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sootpath"));
+    cmd.arg("run")
+        .arg(case)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(out);
+    cmd.args([
+        "--set",
+        "particles.count=100",
+        "--set",
+        "run.end_time_s=1e-5",
+    ]);
+    if force {
+        cmd.arg("--force");
+    }
+    cmd.output().unwrap()
+}
+
 #[test]
 fn non_empty_output_directory_is_refused_without_force() {
     let tmp = tempfile::tempdir().unwrap();
     std::fs::write(tmp.path().join("keep.txt"), "mine").unwrap();
-    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper/baseline.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            tmp.path().to_str().unwrap(),
-        ])
-        .args([
-            "--set",
-            "particles.count=100",
-            "--set",
-            "run.end_time_s=1e-5",
-        ])
-        .output()
-        .unwrap();
+    let o = tiny_run(tmp.path(), false);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
     assert!(tmp.path().join("keep.txt").exists());
-    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--quiet",
-            "--force",
-            "--out",
-            tmp.path().to_str().unwrap(),
-        ])
-        .args([
-            "--set",
-            "particles.count=100",
-            "--set",
-            "run.end_time_s=1e-5",
-        ])
-        .output()
-        .unwrap();
+    let o = tiny_run(tmp.path(), true);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(tmp.path().join("summary.json").exists() && !tmp.path().join("keep.txt").exists());
 }
