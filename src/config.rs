@@ -295,6 +295,10 @@ pub struct OutputSpec {
     /// Interval between ParaView particle snapshots (`vtk/*.vtp` and `particles.pvd`), s; 0 = none.
     #[serde(default)]
     pub vtk_interval_s: f64,
+    /// Write `events.csv` (every collision; `sootpath story` needs it). Big sweeps
+    /// with many collisions may turn it off to save disk.
+    #[serde(default = "yes")]
+    pub write_events: bool,
 }
 
 fn default_bin() -> f64 {
@@ -307,6 +311,7 @@ impl Default for OutputSpec {
             interval_s: 0.0,
             size_bin_width_m: default_bin(),
             vtk_interval_s: 0.0,
+            write_events: true,
         }
     }
 }

@@ -61,7 +61,9 @@ fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
     write_json(&dir.join("summary.json"), &summary(r))?;
     write_csv(&dir.join("timeseries.csv"), &r.samples)?;
     write_csv(&dir.join("size_distribution.csv"), &size_rows(r))?;
-    write_csv(&dir.join("events.csv"), &event_rows(r))?;
+    if r.case.output.write_events {
+        write_csv(&dir.join("events.csv"), &event_rows(r))?;
+    }
     write_csv(&dir.join("particles.csv"), &particle_rows(r))?;
     write_csv(&dir.join("lineage.csv"), &lineage_rows(r))?;
     write_paraview(dir, r)?;

@@ -71,6 +71,13 @@ pub fn load_run_dir(dir: &Path) -> Result<RunDir, String> {
     let case: Case = serde_json::from_value(summary["case"].clone())
         .map_err(|e| format!("{origin}: not a case this sootpath reads: {e}"))?;
     case.check(&origin).map_err(|e| e.to_string())?;
+    if !dir.join("events.csv").is_file() {
+        return Err(format!(
+            "{}: no events.csv (the run had output.write_events = false): rerun the case with \
+             --set output.write_events=true to tell its growth stories",
+            dir.display()
+        ));
+    }
     let mut events = Vec::new();
     for e in read_csv::<EventCsv>(&dir.join("events.csv"))? {
         let outcome = match e.outcome.as_str() {
