@@ -235,3 +235,44 @@ fn every_collision_is_an_approach_and_paper_mode_rejects_some() {
     // eq. (1)'s RN < P_c turns down most trajectory contacts at this P_c.
     assert!(r.sim.counts.paper_rejected_contacts > r.sim.counts.collisions);
 }
+
+#[test]
+fn laminar_pipe_flow_is_flagged_not_hidden() {
+    // v = 0.15 m/s in the 0.12 m pipe: Re about 1200.
+    let case = common::case(
+        "cases/paper/baseline.toml",
+        &[
+            "particles.count=500",
+            "gas.velocity_m_s=0.15",
+            "run.end_time_s=1e-5",
+        ],
+    );
+    let r = common::run_case(&case, 1);
+    assert!(r.resolved.turbulence.laminar);
+    assert!(
+        r.resolved.warnings.iter().any(|w| w.contains("laminar")),
+        "{:?}",
+        r.resolved.warnings
+    );
+    let s = sootpath::output::summary(&r);
+    assert_eq!(s["turbulence"]["laminar"], serde_json::Value::Bool(true));
+    assert!(s["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w.as_str().unwrap().contains("Re = 1195")));
+}
+
+#[test]
+fn turbulence_command_prints_the_resolved_scales() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_sootpath"))
+        .args(["turbulence", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The built-in baseline: the Fluent estimate at 2 m/s, 20 C (k 0.013671, eps 0.031268).
+    assert!((v["turbulence"]["k_m2_s2"].as_f64().unwrap() - 0.0136710).abs() < 1e-6);
+    assert!((v["turbulence"]["epsilon_m2_s3"].as_f64().unwrap() - 0.0312681).abs() < 1e-6);
+    assert!(v["stokes"]["paper_eq12"].as_f64().unwrap() > 0.0);
+}
