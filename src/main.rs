@@ -81,6 +81,9 @@ enum Command {
         /// --set collision.detection=paper.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Replace the sweep file's `replicates` (runs per parameter point).
+        #[arg(long, value_name = "R")]
+        replicates: Option<u32>,
         /// Only errors and the final line.
         #[arg(long)]
         quiet: bool,
@@ -131,8 +134,11 @@ fn main() -> ExitCode {
             index,
             collect,
             set,
+            replicates,
             quiet,
-        } => sweep_command(&sweep, &out, threads, list, index, collect, &set, quiet),
+        } => sweep_command(
+            &sweep, &out, threads, list, index, collect, &set, replicates, quiet,
+        ),
         Command::Story {
             dir,
             particle,
@@ -248,10 +254,11 @@ fn sweep_command(
     index: Option<usize>,
     collect: bool,
     set: &[String],
+    replicates: Option<u32>,
     quiet: bool,
 ) -> Result<(), String> {
     use sootpath::sweep;
-    let sw = sweep::Sweep::load(path, set)?;
+    let sw = sweep::Sweep::load_with(path, set, replicates)?;
     if list {
         println!("{:>5}  {:<48}  overrides", "index", "name");
         for c in &sw.cases {

@@ -269,16 +269,16 @@ fn select<'a>(
         let values = &sweep.cases[p.first_case].values;
         let mut label = Vec::new();
         let mut keep = true;
-        for k in 0..sweep.varied {
+        for (k, value) in values.iter().enumerate().take(sweep.varied) {
             if Some(k) == xi {
                 continue;
             }
-            let at_base = same(&values[k], &sweep.base_values[k]);
+            let at_base = same(value, &sweep.base_values[k]);
             if Some(k) == si || sweep.spec.mode == SweepMode::Product {
                 label.push(format!(
                     "{} = {}",
                     short_key(&sweep.keys[k]),
-                    crate::sweep::cell(&values[k])
+                    crate::sweep::cell(value)
                 ));
             } else if !at_base {
                 keep = false;

@@ -250,7 +250,7 @@ impl Snapshotter {
             }
         }
         self.events_seen = sim.events.len();
-        if sim.step % self.every != 0 && sim.step != last_step {
+        if !sim.step.is_multiple_of(self.every) && sim.step != last_step {
             return;
         }
         let p = &sim.particles;
@@ -426,7 +426,7 @@ fn run_in_pool(
         if let Some(s) = &mut snapshotter {
             s.take(&sim, steps);
         }
-        if sim.step % every == 0 || sim.step == steps {
+        if sim.step.is_multiple_of(every) || sim.step == steps {
             samples.push(sample(&sim, &last));
             snapshots.push(snapshot(&sim, origin, width));
             last = sim.counts;

@@ -188,6 +188,15 @@ impl Sweep {
     /// Reads a sweep file and expands it into cases; `extra_set` are
     /// overrides from the command line, applied to every case.
     pub fn load(path: &Path, extra_set: &[String]) -> Result<Sweep, String> {
+        Sweep::load_with(path, extra_set, None)
+    }
+
+    /// As `load`, with the file's `replicates` replaced when `replicates` is given.
+    pub fn load_with(
+        path: &Path,
+        extra_set: &[String],
+        replicates: Option<u32>,
+    ) -> Result<Sweep, String> {
         let origin = path.display().to_string();
         let text = fs::read_to_string(path)
             .map_err(|e| format!("{origin}: cannot read the sweep file: {e}"))?;
@@ -211,6 +220,10 @@ impl Sweep {
                 format!("{origin}: key `{key}`: {msg}")
             }
         })?;
+        let mut spec = spec;
+        if let Some(r) = replicates {
+            spec.replicates = r;
+        }
         Sweep::expand(path, spec, extra_set)
     }
 

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Reproduces the paper's trends (MODEL.md section 8, last bullet) in all three
+# detection modes, with the analytic (Fluent) turbulence and with the paper's
+# own Table 1 k and epsilon, and writes the side-by-side table trends.md.
+# Usage: validation/paper-trends/run.sh [OUT_DIR]   (from anywhere; default out/paper-trends)
+# Resumes: finished runs in OUT_DIR are kept (delete OUT_DIR to start over).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${1:-out/paper-trends}
+threads=${THREADS:-$(nproc)}
+cargo build --release --quiet
+bin=target/release/sootpath
+if [[ -n "${CARGO_TARGET_DIR:-}" ]]; then bin=$CARGO_TARGET_DIR/release/sootpath; fi
+start=$(date +%s)
+# events.csv is not needed here and, with Table 1's turbulence, runs to tens of MB a run.
+common=(--threads "$threads" --quiet --set output.write_events=false)
+for det in trajectory stochastic paper; do
+  t0=$(date +%s)
+  "$bin" sweep cases/paper/paper.toml --out "$out/analytic-$det" "${common[@]}" --set collision.detection="$det"
+  echo "analytic-$det: $(( $(date +%s) - t0 )) s"
+  t0=$(date +%s)
+  # Table 1's u' of 1-13 m/s moves particles up to ~60 um in the paper's 5e-6 s step;
+  # the trajectory broad phase then degenerates to all pairs, so trajectory and paper
+  # detection run at dt = 5e-7 s (contacts are exact either way; stochastic keeps 5e-6 s).
+  # They are ten times dearer, so they run one replicate a point (stochastic: two).
+  dt=()
+  if [[ $det != stochastic ]]; then dt=(--set run.dt_s=5e-7 --replicates 1); fi
+  "$bin" sweep validation/paper-trends/given.toml --out "$out/given-$det" "${common[@]}" \
+    --set collision.detection="$det" "${dt[@]}"
+  echo "given-$det: $(( $(date +%s) - t0 )) s"
+done
+wall=$(( $(date +%s) - start ))
+echo "whole reproduction: $wall s on $threads threads"
+python3 validation/paper-trends/compare.py "$out" "$wall" > validation/paper-trends/trends.md
+echo "wrote validation/paper-trends/trends.md"
