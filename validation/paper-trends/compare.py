@@ -77,9 +77,9 @@ def trend(rows, key, metric, claim):
     if len(pts) < 2:
         return "n/a", "no data"
     lo, hi = pts[0], pts[-1]
-    (m0, _, s0), (m1, _, s1) = m(lo, metric), m(hi, metric)
+    (m0, s0, e0), (m1, s1, e1) = m(lo, metric), m(hi, metric)
     d = m1 - m0
-    se = math.hypot(s0, s1)
+    se = math.hypot(e0, e1)
     mean = 0.5 * (abs(m0) + abs(m1))
     means = [m(p, metric)[0] for p in pts]
     steps = len(means) - 1
