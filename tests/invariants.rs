@@ -186,7 +186,7 @@ fn results_do_not_depend_on_thread_count() {
             .collect();
             texts.push((summary.to_string(), files));
         }
-        // eq. (1)'s P_c is about 1e-6 here, so paper mode has contacts but few collisions:
+        // eq. (1)'s P_c is about 1e-3 here, so paper mode has contacts but few collisions:
         // its contact count (in the summary) is what is compared.
         let events = texts[0].1[0].lines().count();
         let rejected = texts[0].0.contains("\"paper_rejected_contacts\":0");
