@@ -3,6 +3,7 @@
 //! wraps across the periodic faces and never visits a cell twice (MODEL.md section 5).
 
 use crate::periodic::Vec3;
+use rayon::prelude::*;
 
 #[derive(Debug, Default)]
 pub struct CellGrid {
@@ -18,6 +19,8 @@ pub struct CellGrid {
     cell_of: Vec<u32>,
     /// Position of each particle in `items`.
     slot: Vec<u32>,
+    /// Reused storage for renumbering.
+    spare: Vec<u32>,
 }
 
 impl CellGrid {
@@ -27,29 +30,30 @@ impl CellGrid {
         self.n = n;
         self.h = edge / n as f64;
         let cells = n * n * n;
-        self.start.clear();
-        self.start.resize(cells + 1, 0);
-        self.cell_of.clear();
         let inv_h = 1.0 / self.h;
-        for x in positions {
-            let c = self.flat(self.coords_scaled(x, inv_h));
-            self.cell_of.push(c as u32);
-            self.start[c + 1] += 1;
+        positions
+            .par_iter()
+            .map(|x| Self::flat_of(n, Self::coords_in(n, x, inv_h)) as u32)
+            .collect_into_vec(&mut self.cell_of);
+        // Counting sort with the counts shifted by two, so that the prefix sum
+        // leaves start[c + 1] at the beginning of cell c, the fill advances it to
+        // the beginning of cell c + 1, and no separate cursor array is needed.
+        self.start.clear();
+        self.start.resize(cells + 2, 0);
+        for &c in &self.cell_of {
+            self.start[c as usize + 2] += 1;
         }
-        for c in 0..cells {
-            self.start[c + 1] += self.start[c];
+        for c in 2..cells + 2 {
+            self.start[c] += self.start[c - 1];
         }
         self.items.clear();
         self.items.resize(positions.len(), 0);
         // Walk particles in index order so each cell's list is ascending, which
-        // fixes the pair order for any thread count. `slot` first serves as the
-        // fill cursor of each cell.
-        self.slot.clear();
-        self.slot.extend_from_slice(&self.start[..cells]);
+        // fixes the pair order for any thread count.
         for (i, &c) in self.cell_of.iter().enumerate() {
-            let at = self.slot[c as usize];
-            self.items[at as usize] = i as u32;
-            self.slot[c as usize] += 1;
+            let at = &mut self.start[c as usize + 1];
+            self.items[*at as usize] = i as u32;
+            *at += 1;
         }
         self.slot.clear();
         if n < 3 {
@@ -73,18 +77,34 @@ impl CellGrid {
         self.n * self.n * self.n
     }
 
-    fn coords_scaled(&self, x: &Vec3, inv_h: f64) -> [usize; 3] {
-        let n = self.n;
+    fn coords_in(n: usize, x: &Vec3, inv_h: f64) -> [usize; 3] {
         [0, 1, 2].map(|k| ((x[k] * inv_h) as usize).min(n - 1))
     }
 
-    fn flat(&self, c: [usize; 3]) -> usize {
-        (c[0] * self.n + c[1]) * self.n + c[2]
+    fn flat_of(n: usize, c: [usize; 3]) -> usize {
+        (c[0] * n + c[1]) * n + c[2]
     }
 
     /// The particles of flat cell index `c`.
     pub fn cell(&self, c: usize) -> &[u32] {
         &self.items[self.cell_range(c)]
+    }
+
+    /// After the particles have been stored in cell order (slot k now holds
+    /// the particle that was `order()[k]`), renumbers the grid to match.
+    pub fn adopt_order(&mut self) {
+        self.spare.clear();
+        self.spare
+            .extend(self.items.iter().map(|&i| self.cell_of[i as usize]));
+        std::mem::swap(&mut self.cell_of, &mut self.spare);
+        for (k, i) in self.items.iter_mut().enumerate() {
+            *i = k as u32;
+        }
+        if !self.slot.is_empty() {
+            for (k, s) in self.slot.iter_mut().enumerate() {
+                *s = k as u32;
+            }
+        }
     }
 
     /// All particle indices in cell order.

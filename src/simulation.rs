@@ -175,8 +175,12 @@ struct Packed {
 /// Work is split into this many chunks for the parallel stages, independent
 /// of the thread count, so results never depend on it.
 const CHUNKS: usize = 64;
-/// Steps between re-sorts of particle storage by position.
-const REORDER_EVERY: u64 = 16;
+/// Trajectory cells per particle when the contact reach allows cells that
+/// small: fewer cells cost less memory traffic, more cells fewer pair tests.
+const CELLS_PER_PARTICLE: f64 = 1.0;
+/// Steps between sorts of particle storage into cell order: a sort moves
+/// every particle's data, which costs more than it saves when done each step.
+const SORT_EVERY: u64 = 8;
 /// Guard against inelastic collapse (endless contacts in one step).
 const MAX_EVENTS_PER_PARTICLE_STEP: usize = 50;
 
@@ -198,7 +202,8 @@ pub struct Simulation {
     /// Largest distance of each path from its start-of-step position, m.
     extent: Vec<f64>,
     grid: CellGrid,
-    order_grid: CellGrid,
+    /// The grid was built on the current positions and storage is in its order.
+    grid_fresh: bool,
     scratch: Particles,
     chunk_candidates: Vec<Vec<Candidate>>,
     packed: Packed,
@@ -258,7 +263,7 @@ impl Simulation {
             version: Vec::with_capacity(n),
             extent: Vec::with_capacity(n),
             grid: CellGrid::default(),
-            order_grid: CellGrid::default(),
+            grid_fresh: false,
             scratch: Particles::default(),
             chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
             packed: Packed::default(),
@@ -374,12 +379,12 @@ impl Simulation {
     /// relative displacement in the step, so no pair that can touch is missed.
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
         let p = &self.particles;
-        self.d_max = p.diameter.iter().cloned().fold(0.0, f64::max);
-        self.extent.clear();
-        self.extent.extend(self.paths.iter().map(|q| q.disp.norm()));
-        self.extent.clear();
-        self.extent.extend(self.paths.iter().map(|q| q.disp.norm()));
-        self.ext_max = self.extent.iter().cloned().fold(0.0, f64::max);
+        self.d_max = p.diameter.par_iter().cloned().reduce(|| 0.0, f64::max);
+        self.paths
+            .par_iter()
+            .map(|q| q.disp.norm())
+            .collect_into_vec(&mut self.extent);
+        self.ext_max = self.extent.par_iter().cloned().reduce(|| 0.0, f64::max);
         let edge = self.settings.bx.edge;
         let needed = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9);
         if 2.0 * needed >= edge {
@@ -390,11 +395,15 @@ impl Simulation {
                 self.step, self.ext_max, self.settings.dt, needed, edge
             )));
         }
-        // Cells as small as the contact reach allows, but no more than about 2
-        // per particle: the row-wise stencil makes empty cells nearly free.
+        // Cells as small as the contact reach allows, but no more than
+        // CELLS_PER_PARTICLE: the row-wise stencil makes empty cells cheap.
         let by_size = (edge / needed).floor() as usize;
-        let by_count = ((2.0 * p.len() as f64).cbrt().floor() as usize).max(1);
-        self.grid.build(&p.pos, by_size.min(by_count).max(1), edge);
+        let by_count = ((CELLS_PER_PARTICLE * p.len() as f64).cbrt().floor() as usize).max(1);
+        let n = by_size.min(by_count).max(1);
+        // The grid sorted at the end of the last step holds these very positions.
+        if !(self.grid_fresh && self.grid.cells_per_edge() == n) {
+            self.grid.build(&p.pos, n, edge);
+        }
         Ok(())
     }
 
@@ -879,22 +888,30 @@ impl Simulation {
         }
     }
 
-    /// Removes absorbed particles, deferred to one point in the step.
-    /// Every few steps, also sorts storage by a coarse cell of the new
-    /// positions (about 8 particles a cell), so the gathers of the following
-    /// steps walk memory nearly in order. The order depends on positions
-    /// only, never on thread count.
+    /// Removes absorbed particles, deferred to one point in the step. Every
+    /// few steps, also sorts storage into the cell order of the new positions
+    /// on this step's grid, so that the following steps read memory nearly in
+    /// order; the next step then reuses that grid if its cells are the same
+    /// size. The order depends on positions only, never on thread count.
     fn stage_compact(&mut self) {
         if self.n_alive < self.particles.len() {
             self.particles.retain(&self.alive);
         }
-        if !self.step.is_multiple_of(REORDER_EVERY) {
+        self.grid_fresh = false;
+        if !self.step.is_multiple_of(SORT_EVERY) {
             return;
         }
-        let coarse = ((self.particles.len() as f64 / 8.0).cbrt().floor() as usize).max(1);
-        self.order_grid
-            .build(&self.particles.pos, coarse, self.settings.bx.edge);
-        self.particles
-            .permute(self.order_grid.order(), &mut self.scratch);
+        let n = match self.grid.cells_per_edge() {
+            0 => ((CELLS_PER_PARTICLE * self.particles.len() as f64)
+                .cbrt()
+                .floor() as usize)
+                .max(1),
+            n => n,
+        };
+        self.grid
+            .build(&self.particles.pos, n, self.settings.bx.edge);
+        self.particles.permute(self.grid.order(), &mut self.scratch);
+        self.grid.adopt_order();
+        self.grid_fresh = true;
     }
 }
