@@ -308,6 +308,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "steps": sim.step,
             "end_time_s": t_end,
             "wall_time_s": r.wall_time_s,
+            "stage_wall_time_s": sim.stage_times,
             "version": env!("CARGO_PKG_VERSION"),
         },
     })

@@ -171,9 +171,10 @@ fn results_do_not_depend_on_thread_count() {
             let mut summary: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                     .unwrap();
-            // Only these two describe the machine rather than the result.
+            // Only these describe the machine rather than the result.
             summary["run"]["threads"] = serde_json::Value::Null;
             summary["run"]["wall_time_s"] = serde_json::Value::Null;
+            summary["run"]["stage_wall_time_s"] = serde_json::Value::Null;
             let files: Vec<String> = [
                 "events.csv",
                 "particles.csv",
