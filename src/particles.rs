@@ -5,6 +5,7 @@
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::rng::{stream, Purpose};
 use rand::Rng;
+use rayon::prelude::*;
 
 #[derive(Debug, Clone, Default)]
 pub struct Particles {
@@ -136,9 +137,11 @@ impl Particles {
     /// Rearranges storage so that slot k holds the particle that was at
     /// `order[k]`; `scratch` is reused storage of the same kind.
     pub fn permute(&mut self, order: &[u32], scratch: &mut Particles) {
-        fn gather<T: Copy>(src: &[T], order: &[u32], dst: &mut Vec<T>) {
-            dst.clear();
-            dst.extend(order.iter().map(|&i| src[i as usize]));
+        fn gather<T: Copy + Send + Sync>(src: &[T], order: &[u32], dst: &mut Vec<T>) {
+            order
+                .par_iter()
+                .map(|&i| src[i as usize])
+                .collect_into_vec(dst);
         }
         gather(&self.id, order, &mut scratch.id);
         gather(&self.pos, order, &mut scratch.pos);
