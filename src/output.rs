@@ -4,7 +4,8 @@
 
 use crate::lineage::Fate;
 use crate::run::RunResult;
-use serde::Serialize;
+use crate::simulation::{CollisionEvent, Outcome};
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::fs;
 use std::io::Write;
@@ -127,27 +128,26 @@ fn size_rows(r: &RunResult) -> Vec<SizeRow> {
     rows
 }
 
-#[derive(Serialize)]
-struct EventRow {
-    time_s: f64,
-    step: u64,
-    id1: u32,
-    id2: u32,
-    d1_m: f64,
-    d2_m: f64,
-    normal_velocity_m_s: f64,
-    tangential_velocity_m_s: f64,
-    critical_velocity_m_s: f64,
-    outcome: &'static str,
-    survivor_id: Option<u32>,
-    diameter_after_m: Option<f64>,
+/// One row of `events.csv`, written by runs and read back by `story`.
+#[derive(Serialize, Deserialize)]
+pub struct EventRow {
+    pub time_s: f64,
+    pub step: u64,
+    pub id1: u32,
+    pub id2: u32,
+    pub d1_m: f64,
+    pub d2_m: f64,
+    pub normal_velocity_m_s: f64,
+    pub tangential_velocity_m_s: f64,
+    pub critical_velocity_m_s: f64,
+    pub outcome: Outcome,
+    pub survivor_id: Option<u32>,
+    pub diameter_after_m: Option<f64>,
 }
 
-fn event_rows(r: &RunResult) -> Vec<EventRow> {
-    r.sim
-        .events
-        .iter()
-        .map(|e| EventRow {
+impl From<&CollisionEvent> for EventRow {
+    fn from(e: &CollisionEvent) -> Self {
+        EventRow {
             time_s: e.time,
             step: e.step,
             id1: e.id1,
@@ -157,11 +157,34 @@ fn event_rows(r: &RunResult) -> Vec<EventRow> {
             normal_velocity_m_s: e.normal_velocity,
             tangential_velocity_m_s: e.tangential_velocity,
             critical_velocity_m_s: e.critical_velocity,
-            outcome: e.outcome.name(),
+            outcome: e.outcome,
             survivor_id: e.survivor,
             diameter_after_m: e.survivor.map(|_| e.diameter_after),
-        })
-        .collect()
+        }
+    }
+}
+
+impl From<EventRow> for CollisionEvent {
+    fn from(e: EventRow) -> Self {
+        CollisionEvent {
+            time: e.time_s,
+            step: e.step,
+            id1: e.id1,
+            id2: e.id2,
+            d1: e.d1_m,
+            d2: e.d2_m,
+            normal_velocity: e.normal_velocity_m_s,
+            tangential_velocity: e.tangential_velocity_m_s,
+            critical_velocity: e.critical_velocity_m_s,
+            outcome: e.outcome,
+            survivor: e.survivor_id,
+            diameter_after: e.diameter_after_m.unwrap_or(f64::NAN),
+        }
+    }
+}
+
+fn event_rows(r: &RunResult) -> Vec<EventRow> {
+    r.sim.events.iter().map(EventRow::from).collect()
 }
 
 #[derive(Serialize)]

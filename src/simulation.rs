@@ -48,7 +48,7 @@ pub struct Settings {
     pub critical_diameter: CriticalDiameter,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
     Agglomeration,
@@ -62,6 +62,15 @@ impl Outcome {
             Outcome::Agglomeration => "agglomeration",
             Outcome::FrictionSliding => "friction_sliding",
             Outcome::FrictionNonSliding => "friction_non_sliding",
+        }
+    }
+}
+
+impl From<FrictionRegime> for Outcome {
+    fn from(r: FrictionRegime) -> Self {
+        match r {
+            FrictionRegime::Sliding => Outcome::FrictionSliding,
+            FrictionRegime::NonSliding => Outcome::FrictionNonSliding,
         }
     }
 }
@@ -578,8 +587,7 @@ impl Simulation {
                 self.settings.material.restitution,
                 self.settings.material.friction,
             );
-            let outcome = self.record_friction(i, j, t, &contact, v_cr, rebound.regime);
-            debug_assert_ne!(outcome, Outcome::Agglomeration);
+            self.record(i, j, t, &contact, v_cr, rebound.regime.into(), None);
             // The impulse changes each particle's own velocity by the same amount as its path velocity.
             for (k, old, new) in [(i, si, rebound.v1), (j, sj, rebound.v2)] {
                 let q = self.paths[k];
@@ -605,27 +613,32 @@ impl Simulation {
         }
     }
 
-    fn record_friction(
+    /// Counts and logs one collision of storage indices i and j at `t` into
+    /// the step; `merged` names the survivor and its new diameter.
+    #[allow(clippy::too_many_arguments)]
+    fn record(
         &mut self,
         i: usize,
         j: usize,
         t: f64,
         c: &Contact,
         v_cr: f64,
-        regime: FrictionRegime,
-    ) -> Outcome {
-        let outcome = match regime {
-            FrictionRegime::Sliding => {
-                self.counts.friction_sliding += 1;
-                Outcome::FrictionSliding
+        outcome: Outcome,
+        merged: Option<(usize, f64)>,
+    ) {
+        let k = &mut self.counts;
+        k.collisions += 1;
+        match outcome {
+            Outcome::Agglomeration => k.agglomerations += 1,
+            Outcome::FrictionSliding => {
+                k.friction_collisions += 1;
+                k.friction_sliding += 1;
             }
-            FrictionRegime::NonSliding => {
-                self.counts.friction_non_sliding += 1;
-                Outcome::FrictionNonSliding
+            Outcome::FrictionNonSliding => {
+                k.friction_collisions += 1;
+                k.friction_non_sliding += 1;
             }
-        };
-        self.counts.collisions += 1;
-        self.counts.friction_collisions += 1;
+        }
         let p = &self.particles;
         self.events.push(CollisionEvent {
             time: self.time + t,
@@ -638,10 +651,9 @@ impl Simulation {
             tangential_velocity: c.tangential_speed(),
             critical_velocity: v_cr,
             outcome,
-            survivor: None,
-            diameter_after: f64::NAN,
+            survivor: merged.map(|(a, _)| p.id[a]),
+            diameter_after: merged.map_or(f64::NAN, |(_, d)| d),
         });
-        outcome
     }
 
     /// The survivor of a merge first: the larger particle, or for equal
@@ -654,38 +666,6 @@ impl Simulation {
         } else {
             (j, i)
         }
-    }
-
-    /// Counts and logs the agglomeration of i and j at `t` into the step, with
-    /// survivor `a` of new diameter `d_after`.
-    #[allow(clippy::too_many_arguments)]
-    fn record_agglomeration(
-        &mut self,
-        i: usize,
-        j: usize,
-        t: f64,
-        c: &Contact,
-        v_cr: f64,
-        a: usize,
-        d_after: f64,
-    ) {
-        self.counts.collisions += 1;
-        self.counts.agglomerations += 1;
-        let p = &self.particles;
-        self.events.push(CollisionEvent {
-            time: self.time + t,
-            step: self.step,
-            id1: p.id[i],
-            id2: p.id[j],
-            d1: p.diameter[i],
-            d2: p.diameter[j],
-            normal_velocity: c.normal_speed(),
-            tangential_velocity: c.tangential_speed(),
-            critical_velocity: v_cr,
-            outcome: Outcome::Agglomeration,
-            survivor: Some(p.id[a]),
-            diameter_after: d_after,
-        });
     }
 
     /// Eq. (3) satisfied: the larger particle (equal: the lower id) absorbs the other.
@@ -706,7 +686,15 @@ impl Simulation {
             &pb.us,
             &r_ab,
         );
-        self.record_agglomeration(i, j, t, c, v_cr, a, m.diameter);
+        self.record(
+            i,
+            j,
+            t,
+            c,
+            v_cr,
+            Outcome::Agglomeration,
+            Some((a, m.diameter)),
+        );
         let tau = if pa.tau.is_infinite() {
             f64::INFINITY
         } else {
@@ -867,7 +855,16 @@ impl Simulation {
                 &r_ab,
             );
             let pos = self.settings.bx.wrap(p.pos[a] + m.offset_from_1);
-            self.record_agglomeration(i, j, self.settings.dt, &contact, v_cr, a, m.diameter);
+            let dt = self.settings.dt;
+            self.record(
+                i,
+                j,
+                dt,
+                &contact,
+                v_cr,
+                Outcome::Agglomeration,
+                Some((a, m.diameter)),
+            );
             let q = &mut self.particles;
             q.pos[a] = pos;
             q.vel[a] = m.velocity;
@@ -882,7 +879,8 @@ impl Simulation {
                 self.settings.material.restitution,
                 self.settings.material.friction,
             );
-            self.record_friction(i, j, self.settings.dt, &contact, v_cr, rebound.regime);
+            let dt = self.settings.dt;
+            self.record(i, j, dt, &contact, v_cr, rebound.regime.into(), None);
             self.particles.vel[i] = rebound.v1;
             self.particles.vel[j] = rebound.v2;
         }

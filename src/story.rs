@@ -8,9 +8,10 @@
 
 use crate::config::Case;
 use crate::lineage::{Fate, History, Lineage, Merge};
+use crate::output::EventRow;
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::run::{run_observed, RunControl};
-use crate::simulation::{CollisionEvent, Outcome, Simulation};
+use crate::simulation::{CollisionEvent, Simulation};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fs;
@@ -24,22 +25,6 @@ pub struct RunDir {
     pub events: Vec<CollisionEvent>,
     pub initial_diameters: Vec<f64>,
     pub lineage: Lineage,
-}
-
-#[derive(Deserialize)]
-struct EventCsv {
-    time_s: f64,
-    step: u64,
-    id1: u32,
-    id2: u32,
-    d1_m: f64,
-    d2_m: f64,
-    normal_velocity_m_s: f64,
-    tangential_velocity_m_s: f64,
-    critical_velocity_m_s: f64,
-    outcome: String,
-    survivor_id: Option<u32>,
-    diameter_after_m: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -78,34 +63,10 @@ pub fn load_run_dir(dir: &Path) -> Result<RunDir, String> {
             dir.display()
         ));
     }
-    let mut events = Vec::new();
-    for e in read_csv::<EventCsv>(&dir.join("events.csv"))? {
-        let outcome = match e.outcome.as_str() {
-            "agglomeration" => Outcome::Agglomeration,
-            "friction_sliding" => Outcome::FrictionSliding,
-            "friction_non_sliding" => Outcome::FrictionNonSliding,
-            other => {
-                return Err(format!(
-                    "{}: unknown outcome `{other}`",
-                    dir.join("events.csv").display()
-                ))
-            }
-        };
-        events.push(CollisionEvent {
-            time: e.time_s,
-            step: e.step,
-            id1: e.id1,
-            id2: e.id2,
-            d1: e.d1_m,
-            d2: e.d2_m,
-            normal_velocity: e.normal_velocity_m_s,
-            tangential_velocity: e.tangential_velocity_m_s,
-            critical_velocity: e.critical_velocity_m_s,
-            outcome,
-            survivor: e.survivor_id,
-            diameter_after: e.diameter_after_m.unwrap_or(f64::NAN),
-        });
-    }
+    let events: Vec<CollisionEvent> = read_csv::<EventRow>(&dir.join("events.csv"))?
+        .into_iter()
+        .map(CollisionEvent::from)
+        .collect();
     let mut particles = read_csv::<ParticleCsv>(&dir.join("particles.csv"))?;
     particles.sort_by_key(|p| p.id);
     if particles

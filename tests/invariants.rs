@@ -6,22 +6,9 @@ mod common;
 use common::read_csv;
 use std::collections::HashMap;
 
-/// A small case with many agglomerations: 9 um particles and a Hamaker
-/// constant that lifts v_cr to most approach speeds.
-fn merging_case(extra: &[&str]) -> sootpath::config::Case {
-    let mut o = vec![
-        "particles.count=10000",
-        "particles.diameter_m=9e-6",
-        "collision.hamaker_j=1e-18",
-        "run.end_time_s=5e-4",
-    ];
-    o.extend_from_slice(extra);
-    common::case("cases/paper/baseline.toml", &o)
-}
-
 #[test]
 fn volume_bookkeeping_fates_and_lineage() {
-    let case = merging_case(&[]);
+    let case = common::merging_case(&[]);
     let r = common::run_case(&case, 2);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
@@ -158,7 +145,7 @@ fn volume_bookkeeping_fates_and_lineage() {
 #[test]
 fn results_do_not_depend_on_thread_count() {
     for detection in ["trajectory", "stochastic", "paper"] {
-        let case = merging_case(&[
+        let case = common::merging_case(&[
             "particles.count=4000",
             &format!("collision.detection=\"{detection}\""),
         ]);
@@ -205,7 +192,7 @@ fn results_do_not_depend_on_thread_count() {
 
 #[test]
 fn ballistic_collisions_conserve_momentum_and_never_add_energy() {
-    let case = merging_case(&[
+    let case = common::merging_case(&[
         "motion.model=\"ballistic\"",
         "motion.velocity_std_m_s=0.2",
         "collision.hamaker_j=3e-19",
@@ -230,7 +217,7 @@ fn ballistic_collisions_conserve_momentum_and_never_add_energy() {
 
 #[test]
 fn every_collision_is_an_approach_and_paper_mode_rejects_some() {
-    let case = merging_case(&["collision.detection=\"paper\""]);
+    let case = common::merging_case(&["collision.detection=\"paper\""]);
     let r = common::run_case(&case, 2);
     assert!(r.sim.events.iter().all(|e| e.normal_velocity > 0.0));
     // eq. (1)'s RN < P_c turns down most trajectory contacts at this P_c.

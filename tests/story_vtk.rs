@@ -7,21 +7,9 @@ use sootpath::story;
 use std::collections::HashMap;
 use vtkio::model::{Attribute, DataSet, Piece, VertexNumbers};
 
-/// Many merges in a small, quick run.
-fn merging_case(extra: &[&str]) -> sootpath::config::Case {
-    let mut o = vec![
-        "particles.count=10000",
-        "particles.diameter_m=9e-6",
-        "collision.hamaker_j=1e-18",
-        "run.end_time_s=5e-4",
-    ];
-    o.extend_from_slice(extra);
-    common::case("cases/paper/baseline.toml", &o)
-}
-
 #[test]
 fn story_matches_events_and_trajectories_reproduce() {
-    let case = merging_case(&[]);
+    let case = common::merging_case(&[]);
     let r = common::run_case(&case, 2);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
@@ -139,7 +127,7 @@ fn array_f64(attrs: &[Attribute], name: &str) -> Vec<f64> {
 
 #[test]
 fn paraview_snapshots_round_trip() {
-    let case = merging_case(&["output.vtk_interval_s=1e-4", "run.end_time_s=2e-4"]);
+    let case = common::merging_case(&["output.vtk_interval_s=1e-4", "run.end_time_s=2e-4"]);
     let r = common::run_case(&case, 2);
     assert_eq!(r.particle_snapshots.len(), 3);
     let dir = tempfile::tempdir().unwrap();

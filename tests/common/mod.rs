@@ -41,3 +41,16 @@ pub fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
         })
         .collect()
 }
+
+/// A small baseline-derived case with many agglomerations: 9 um particles and
+/// a Hamaker constant that lifts v_cr to most approach speeds.
+pub fn merging_case(extra: &[&str]) -> Case {
+    let mut o = vec![
+        "particles.count=10000",
+        "particles.diameter_m=9e-6",
+        "collision.hamaker_j=1e-18",
+        "run.end_time_s=5e-4",
+    ];
+    o.extend_from_slice(extra);
+    case("cases/paper/baseline.toml", &o)
+}
