@@ -2,7 +2,7 @@
 //! directory beside the target and renamed into place only when complete, so
 //! a crash or Ctrl-C never leaves a half-written result directory.
 
-use crate::lineage::Fate;
+use crate::lineage::{Fate, Merge};
 use crate::run::RunResult;
 use crate::simulation::{CollisionEvent, Outcome};
 use serde::{Deserialize, Serialize};
@@ -218,8 +218,9 @@ fn particle_rows(r: &RunResult) -> Vec<ParticleRow> {
         .collect()
 }
 
+/// One merge of a survivor's lineage tree, as a row of `lineage.csv`.
 #[derive(Serialize)]
-struct LineageRow {
+pub struct LineageRow {
     root_id: u32,
     depth: usize,
     parent_id: u32,
@@ -227,6 +228,21 @@ struct LineageRow {
     time_s: f64,
     child_diameter_m: f64,
     parent_diameter_after_m: f64,
+}
+
+impl LineageRow {
+    /// The merge `m` at `depth` under `parent` in the tree of survivor `root`.
+    pub fn new(root: u32, depth: usize, parent: u32, m: &Merge) -> Self {
+        LineageRow {
+            root_id: root,
+            depth,
+            parent_id: parent,
+            child_id: m.absorbed_id,
+            time_s: m.time_s,
+            child_diameter_m: m.absorbed_diameter_m,
+            parent_diameter_after_m: m.diameter_after_m,
+        }
+    }
 }
 
 /// The lineage tree of every survivor that absorbed anything.
@@ -239,15 +255,7 @@ fn lineage_rows(r: &RunResult) -> Vec<LineageRow> {
         .filter(|h| h.fate == Fate::Grower)
     {
         for (depth, parent, m) in r.lineage.tree(h.id) {
-            rows.push(LineageRow {
-                root_id: h.id,
-                depth,
-                parent_id: parent,
-                child_id: m.absorbed_id,
-                time_s: m.time_s,
-                child_diameter_m: m.absorbed_diameter_m,
-                parent_diameter_after_m: m.diameter_after_m,
-            });
+            rows.push(LineageRow::new(h.id, depth, parent, &m));
         }
     }
     rows

@@ -8,7 +8,7 @@
 
 use crate::config::Case;
 use crate::lineage::{Fate, History, Lineage, Merge};
-use crate::output::EventRow;
+use crate::output::{EventRow, LineageRow};
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::run::{run_observed, RunControl};
 use crate::simulation::{CollisionEvent, Simulation};
@@ -240,16 +240,6 @@ struct MergeRow {
 }
 
 #[derive(Serialize)]
-struct TreeRow {
-    depth: usize,
-    parent_id: u32,
-    child_id: u32,
-    time_s: f64,
-    child_diameter_m: f64,
-    parent_diameter_after_m: f64,
-}
-
-#[derive(Serialize)]
 struct PathRow {
     category: &'static str,
     count: usize,
@@ -304,17 +294,10 @@ pub fn write_story(story: &Story, prefix: &Path) -> Result<Vec<PathBuf>, String>
             diameter_after_m: m.diameter_after_m,
         })
         .collect();
-    let tree: Vec<TreeRow> = story
+    let tree: Vec<LineageRow> = story
         .tree
         .iter()
-        .map(|(depth, parent, m)| TreeRow {
-            depth: *depth,
-            parent_id: *parent,
-            child_id: m.absorbed_id,
-            time_s: m.time_s,
-            child_diameter_m: m.absorbed_diameter_m,
-            parent_diameter_after_m: m.diameter_after_m,
-        })
+        .map(|(depth, parent, m)| LineageRow::new(story.history.id, *depth, *parent, m))
         .collect();
     let paths = [
         PathRow {
