@@ -8,11 +8,17 @@ pub fn contact_g0(phi: f64) -> f64 {
     (1.0 - phi / 2.0) / (1.0 - phi).powi(3)
 }
 
+/// Mean relative speed of two particles with independent Maxwellian
+/// velocities of per-component std `sigma`: <|w|> = 4 sigma / sqrt(pi).
+pub fn mean_relative_speed(sigma: f64) -> f64 {
+    4.0 * sigma / PI.sqrt()
+}
+
 /// Collisions per unit volume per unit time, N_c = (1/2) n^2 pi d^2 <|w|> g_0,
 /// for number density `n` (1/m^3), diameter `d` (m), per-component velocity
 /// std `sigma` (m/s): <|w|> = 4 sigma / sqrt(pi).
 pub fn collision_rate(n: f64, d: f64, sigma: f64, g0: f64) -> f64 {
-    0.5 * n * n * PI * d * d * (4.0 * sigma / PI.sqrt()) * g0
+    0.5 * n * n * PI * d * d * mean_relative_speed(sigma) * g0
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 use crate::config::{Case, Detection, MotionModel, OpenFoamSampleKind, TurbulenceSource};
 use crate::drag::StokesNumbers;
 use crate::gas::Gas;
+use crate::kinetic::mean_relative_speed;
 use crate::lineage::Lineage;
 use crate::motion::Motion;
 use crate::outcome::Material;
@@ -71,12 +72,6 @@ pub fn resolve_turbulence(case: &Case, gas: &Gas) -> Result<Turbulence, RunError
             turb
         }
     })
-}
-
-/// Mean relative speed of two particles with independent Maxwellian
-/// velocities of per-component std `sigma`: 4 sigma / sqrt(pi).
-pub fn mean_relative_speed(sigma: f64) -> f64 {
-    4.0 * sigma / PI.sqrt()
 }
 
 /// Stochastic-mode cells per edge: the case's, or about 8 particles a cell.

@@ -216,6 +216,8 @@ pub struct Simulation {
     scratch: Particles,
     chunk_candidates: Vec<Vec<Candidate>>,
     packed: Packed,
+    /// One stochastic cell's particles, copied out while outcomes change the rest.
+    cell_members: Vec<u32>,
     heap: BinaryHeap<Reverse<Candidate>>,
     /// Sum of alive diameters (for eq. (2)'s domain-mean d_p) and alive count.
     sum_d: f64,
@@ -276,6 +278,7 @@ impl Simulation {
             scratch: Particles::default(),
             chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
             packed: Packed::default(),
+            cell_members: Vec::new(),
             heap: BinaryHeap::new(),
         }
     }
@@ -794,7 +797,7 @@ impl Simulation {
         self.grid
             .build(&self.particles.pos, cells_per_edge, bx.edge);
         let v_cell = self.grid.cell_edge().powi(3);
-        let mut members: Vec<u32> = Vec::new();
+        let mut members = std::mem::take(&mut self.cell_members);
         for cell in 0..self.grid.cell_count() {
             members.clear();
             members.extend_from_slice(self.grid.cell(cell));
@@ -829,6 +832,7 @@ impl Simulation {
                 }
             }
         }
+        self.cell_members = members;
     }
 
     fn stochastic_outcome(&mut self, i: usize, j: usize, n: Vec3) {
