@@ -32,7 +32,7 @@ impl Simulation {
             .min_image(&self.particles.pos[i], &self.particles.pos[j])
             + oj
             - oi;
-        let (vi, vj) = (pi.velocity_at(t), pj.velocity_at(t));
+        let (vi, vj) = (self.velocity_at(i, t), self.velocity_at(j, t));
         let (di, dj) = (self.particles.diameter[i], self.particles.diameter[j]);
         let (id_i, id_j) = (self.particles.id[i], self.particles.id[j]);
         let n = r.normalize();
@@ -82,7 +82,9 @@ impl Simulation {
             self.record(i, j, t, &contact, v_cr, rebound.regime.into(), None);
             for (k, v) in [(i, rebound.v1), (j, rebound.v2)] {
                 let q = self.paths[k];
-                self.paths[k] = Path::start(t, q.offset_at(t, dt), v, q.us, q.tau, dt);
+                let (us, tau) = (self.particles.us[k], self.tau[k]);
+                self.paths[k] = Path::start(t, q.offset_at(t, dt), v, us, tau, dt);
+                self.particles.vel[k] = v;
                 self.queue.invalidate(k);
                 self.search
                     .path_changed(k, &self.paths[k], self.particles.diameter[k]);
@@ -97,6 +99,14 @@ impl Simulation {
             self.retest(i, t);
             self.retest(j, t);
         }
+    }
+
+    /// Particle k's own velocity at time t into the step. In trajectory
+    /// modes a particle's velocity in storage is its velocity at the start of
+    /// its current path.
+    fn velocity_at(&self, k: usize, t: f64) -> Vec3 {
+        let p = &self.particles;
+        self.paths[k].velocity_at(t, p.vel[k], p.us[k], self.tau[k])
     }
 
     fn critical_velocity(&self, d1: f64, d2: f64) -> f64 {
@@ -171,16 +181,12 @@ impl Simulation {
         let (di, dj) = (p.diameter[i], p.diameter[j]);
         let (a, b) = self.survivor_first(i, j);
         let (pa, pb) = (self.paths[a], self.paths[b]);
+        let (va, vb) = (self.velocity_at(a, t), self.velocity_at(b, t));
         let (oa, ob) = (pa.offset_at(t, dt), pb.offset_at(t, dt));
         let r_ab = self.settings.bx.min_image(&p.pos[a], &p.pos[b]) + ob - oa;
-        let m = merge(
-            p.diameter[a],
-            p.diameter[b],
-            &pa.velocity_at(t),
-            &pb.velocity_at(t),
-            &r_ab,
-        );
+        let m = merge(p.diameter[a], p.diameter[b], &va, &vb, &r_ab);
         let position = p.pos[a] + oa + m.offset_from_1;
+        let survivor_seen = p.us[a];
         self.record(
             i,
             j,
@@ -196,11 +202,13 @@ impl Simulation {
             position,
             velocity: m.velocity,
             diameter_m: m.diameter,
-            survivor_seen: pa.us,
+            survivor_seen,
         });
         self.paths[a] = Path::start(t, oa + m.offset_from_1, m.velocity, us, tau, dt);
         self.particles.diameter[a] = m.diameter;
+        self.particles.vel[a] = m.velocity;
         self.particles.us[a] = us;
+        self.tau[a] = tau;
         self.alive[b] = false;
         self.queue.invalidate(a);
         self.sum_d += m.diameter - di - dj;

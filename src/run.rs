@@ -1018,7 +1018,10 @@ fn continue_run(
     if let Some(p) = progress {
         p.finish();
     }
-    let (sim, record) = (run.sim, run.record);
+    let (mut sim, record) = (run.sim, run.record);
+    // The step's scratch is as large as the particles themselves: free it
+    // before the outputs are built.
+    sim.release_scratch();
     let lineage = Lineage::build(&record.initial_diameters, &sim.events);
     let mut resolved = resolved;
     if sim.counts.p12_above_one > 0 {

@@ -103,9 +103,6 @@ impl std::fmt::Display for SimulationError {
 
 impl std::error::Error for SimulationError {}
 
-/// Steps between sorts of particle storage into cell order: a sort moves
-/// every particle's data, which costs more than it saves when done each step.
-const SORT_EVERY: u64 = 8;
 /// Guard against inelastic collapse (endless contacts in one step).
 const MAX_EVENTS_PER_PARTICLE_STEP: usize = 50;
 
@@ -139,7 +136,7 @@ pub struct Simulation {
     pub(crate) fluid: FluidModel,
     // The state of the current step.
     /// Each particle's relaxation time over the step, s.
-    tau: Vec<f64>,
+    pub(crate) tau: Vec<f64>,
     /// Each particle's path over the rest of the step.
     pub(crate) paths: Vec<Path>,
     /// False once a particle has been absorbed in this step.
@@ -239,6 +236,19 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// Frees the scratch of the step (the next step would grow it again).
+    pub fn release_scratch(&mut self) {
+        self.tau = Vec::new();
+        self.paths = Vec::new();
+        self.alive = Vec::new();
+        self.grid = CellGrid::default();
+        self.grid_fresh = false;
+        self.search = PairSearch::default();
+        self.queue = ContactQueue::default();
+        self.stochastic = StochasticCells::default();
+        self.sort_scratch = Particles::default();
+    }
+
     /// Mean diameter of all particles at this moment, m.
     pub fn mean_diameter(&self) -> f64 {
         self.sum_d / self.n_alive as f64
@@ -329,9 +339,21 @@ impl Simulation {
                     self.step, e.largest_extent, self.settings.dt, e.needed, edge
                 ))
             })?;
-        // The grid sorted at the end of the last step holds these very positions.
+        // The grid sorted at the end of the last step holds these very positions,
+        // in storage order; otherwise (the first step, a restart, a change of
+        // cell size) storage is sorted into the order of a new grid here.
         if !(self.grid_fresh && self.grid.cells_per_edge() == n) {
-            self.grid.build(&p.pos, n, edge);
+            self.grid.build(&self.particles.pos, n, edge);
+            let order = self.grid.order();
+            self.particles.permute(order, &mut self.sort_scratch);
+            self.tau = order.par_iter().map(|&i| self.tau[i as usize]).collect();
+            self.paths = order.par_iter().map(|&i| self.paths[i as usize]).collect();
+            self.grid.adopt_order();
+            self.grid_fresh = true;
+            let p = &self.particles;
+            self.search
+                .cells_per_edge(&p.diameter, &self.paths, edge)
+                .expect("the reach does not depend on storage order");
         }
         Ok(())
     }
@@ -402,10 +424,10 @@ impl Simulation {
         p.pos
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
-            .zip(self.paths.par_iter())
-            .for_each(|((x, v), q)| {
+            .zip(p.us.par_iter().zip(self.paths.par_iter()))
+            .for_each(|((x, v), (&us, q))| {
                 *x = bx.wrap(*x + q.off0 + q.disp);
-                *v = q.end_velocity();
+                *v = q.end_velocity(*v, us);
             });
     }
 
@@ -461,25 +483,21 @@ impl Simulation {
         self.grid = grid;
     }
 
-    /// Removes absorbed particles, deferred to one point in the step. Every
-    /// few steps, also sorts storage into the cell order of the new positions
-    /// on this step's grid, so that the following steps read memory nearly in
-    /// order; the next step then reuses that grid if its cells are the same
-    /// size. The order depends on positions only, never on thread count.
+    /// Removes absorbed particles, deferred to one point in the step, and
+    /// sorts storage into the cell order of the new positions on this step's
+    /// grid, so that the next step's pair search reads each cell's particles
+    /// contiguously in storage and reuses that grid if its cells are the same
+    /// size. Particles rarely change cell in a step, so the sort moves data
+    /// almost in order. The order depends on positions only, never on thread
+    /// count.
     fn stage_compact(&mut self) {
-        if self.n_alive < self.particles.len() {
-            self.particles.retain(&self.alive);
-        }
-        self.grid_fresh = false;
-        if !self.step.is_multiple_of(SORT_EVERY) {
-            return;
-        }
+        let alive = (self.n_alive < self.particles.len()).then_some(&self.alive[..]);
         let n = match self.grid.cells_per_edge() {
-            0 => cells_for_count(self.particles.len()),
+            0 => cells_for_count(self.n_alive),
             n => n,
         };
         self.grid
-            .build(&self.particles.pos, n, self.settings.bx.edge);
+            .build_alive(&self.particles.pos, alive, n, self.settings.bx.edge);
         self.particles
             .permute(self.grid.order(), &mut self.sort_scratch);
         self.grid.adopt_order();

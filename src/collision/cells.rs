@@ -26,6 +26,12 @@ pub struct CellGrid {
 impl CellGrid {
     /// Sorts `positions` (wrapped into [0, edge)) into `n`^3 cells.
     pub fn build(&mut self, positions: &[Vec3], n: usize, edge: f64) {
+        self.build_alive(positions, None, n, edge);
+    }
+
+    /// As `build`, leaving out the particles that are not `alive` (all are
+    /// when `alive` is None): `order()` then lists the survivors only.
+    pub fn build_alive(&mut self, positions: &[Vec3], alive: Option<&[bool]>, n: usize, edge: f64) {
         let n = n.max(1);
         self.n = n;
         self.h = edge / n as f64;
@@ -35,25 +41,32 @@ impl CellGrid {
             .par_iter()
             .map(|x| Self::flat_of(n, Self::coords_in(n, x, inv_h)) as u32)
             .collect_into_vec(&mut self.cell_of);
+        let kept = |i: usize| alive.is_none_or(|a| a[i]);
         // Counting sort with the counts shifted by two, so that the prefix sum
         // leaves start[c + 1] at the beginning of cell c, the fill advances it to
         // the beginning of cell c + 1, and no separate cursor array is needed.
         self.start.clear();
         self.start.resize(cells + 2, 0);
-        for &c in &self.cell_of {
-            self.start[c as usize + 2] += 1;
+        let mut count = 0;
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            if kept(i) {
+                self.start[c as usize + 2] += 1;
+                count += 1;
+            }
         }
         for c in 2..cells + 2 {
             self.start[c] += self.start[c - 1];
         }
         self.items.clear();
-        self.items.resize(positions.len(), 0);
+        self.items.resize(count, 0);
         // Walk particles in index order so each cell's list is ascending, which
         // fixes the pair order for any thread count.
         for (i, &c) in self.cell_of.iter().enumerate() {
-            let at = &mut self.start[c as usize + 1];
-            self.items[*at as usize] = i as u32;
-            *at += 1;
+            if kept(i) {
+                let at = &mut self.start[c as usize + 1];
+                self.items[*at as usize] = i as u32;
+                *at += 1;
+            }
         }
         self.slot.clear();
         if n < 3 {
@@ -101,9 +114,8 @@ impl CellGrid {
             *i = k as u32;
         }
         if !self.slot.is_empty() {
-            for (k, s) in self.slot.iter_mut().enumerate() {
-                *s = k as u32;
-            }
+            self.slot.clear();
+            self.slot.extend(0..self.items.len() as u32);
         }
     }
 

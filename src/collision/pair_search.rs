@@ -25,22 +25,12 @@ pub struct ReachTooLong {
     pub largest_extent: f64,
 }
 
-/// What the pair search reads of the particles, in cell order (slot k is
-/// the k-th particle of the cell-ordered list).
-#[derive(Debug, Default)]
-struct Packed {
-    /// Start-of-step position and reach (radius + |step displacement|), m.
-    near: Vec<(Vec3, f64)>,
-    disp: Vec<Vec3>,
-    radius: Vec<f64>,
-    /// Storage index.
-    index: Vec<u32>,
-}
-
 /// The pair search's scratch, reused every step.
 #[derive(Debug)]
 pub struct PairSearch {
-    packed: Packed,
+    /// Start-of-step position and reach (radius + |step displacement|) of
+    /// each particle, m: all the inner loop of the search reads.
+    near: Vec<(Vec3, f64)>,
     chunk_candidates: Vec<Vec<Candidate>>,
     /// Largest distance of each path from its start-of-step position, m.
     extent: Vec<f64>,
@@ -51,7 +41,7 @@ pub struct PairSearch {
 impl Default for PairSearch {
     fn default() -> Self {
         PairSearch {
-            packed: Packed::default(),
+            near: Vec::new(),
             chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
             extent: Vec::new(),
             d_max: 0.0,
@@ -109,38 +99,26 @@ impl PairSearch {
         dt: f64,
         queue: &mut ContactQueue,
     ) {
-        let pk = &mut self.packed;
-        let order = grid.order();
-        let extent = &self.extent;
-        order
-            .par_iter()
-            .map(|&i| {
-                (
-                    pos[i as usize],
-                    0.5 * diameter[i as usize] + extent[i as usize],
-                )
-            })
-            .collect_into_vec(&mut pk.near);
-        order
-            .par_iter()
-            .map(|&i| paths[i as usize].disp)
-            .collect_into_vec(&mut pk.disp);
-        order
-            .par_iter()
-            .map(|&i| 0.5 * diameter[i as usize])
-            .collect_into_vec(&mut pk.radius);
-        pk.index.clear();
-        pk.index.extend_from_slice(order);
-        let pk = &self.packed;
+        // Storage is in the grid's cell order (the step sorts it), so a cell's
+        // particles are a contiguous run of storage slots.
+        debug_assert!(grid
+            .order()
+            .iter()
+            .enumerate()
+            .all(|(k, &i)| i as usize == k));
+        pos.par_iter()
+            .zip(diameter.par_iter().zip(self.extent.par_iter()))
+            .map(|(&x, (&d, &e))| (x, 0.5 * d + e))
+            .collect_into_vec(&mut self.near);
+        let near = &self.near;
         // Slots a and b, b's position seen from a's cell: r from a to b.
         let test = |a: usize, b: usize, r: Vec3, out: &mut Vec<Candidate>| {
-            let w = pk.disp[b] - pk.disp[a];
-            if let Some(s) = swept_contact(&r, &w, pk.radius[a] + pk.radius[b]) {
-                let (i, j) = (pk.index[a], pk.index[b]);
+            let w = paths[b].disp - paths[a].disp;
+            if let Some(s) = swept_contact(&r, &w, 0.5 * (diameter[a] + diameter[b])) {
                 out.push(Candidate {
                     t: s * dt,
-                    i: i.min(j),
-                    j: i.max(j),
+                    i: a.min(b) as u32,
+                    j: a.max(b) as u32,
                     vi: 0,
                     vj: 0,
                 });
@@ -161,11 +139,10 @@ impl PairSearch {
                         grid.cell_count().min(k * chunk)..grid.cell_count().min((k + 1) * chunk);
                     for c in slots {
                         for a in grid.cell_range(c) {
-                            let i = pk.index[a];
-                            grid.for_each_near(grid.coords_of(i as usize), 1, |j| {
-                                if j > i {
-                                    let r = bx.min_image(&pos[i as usize], &pos[j as usize]);
-                                    test(a, grid.slot_of(j as usize), r, out);
+                            grid.for_each_near(grid.coords_of(a), 1, |b| {
+                                let b = b as usize;
+                                if b > a {
+                                    test(a, b, bx.min_image(&pos[a], &pos[b]), out);
                                 }
                             });
                         }
@@ -174,10 +151,10 @@ impl PairSearch {
                 }
                 for row in (k * chunk)..((k + 1) * chunk).min(rows) {
                     grid.for_each_half_stencil_in_row(row, |a, slots, shift| {
-                        let (xa, ra) = pk.near[a];
+                        let (xa, ra) = near[a];
                         let xa = xa - shift;
                         let first = slots.start;
-                        for (k, &(xb, rb)) in pk.near[slots].iter().enumerate() {
+                        for (k, &(xb, rb)) in near[slots].iter().enumerate() {
                             let r = xb - xa;
                             let reach = ra + rb;
                             if r.norm_squared() <= reach * reach {

@@ -214,12 +214,15 @@ fn remove_stale_temps(parent: &Path) {
 fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
     write_json(&dir.join("summary.json"), &summary(r))?;
     write_csv(&dir.join("timeseries.csv"), &r.samples)?;
-    write_csv(&dir.join("size_distribution.csv"), &size_rows(r))?;
+    write_csv(&dir.join("size_distribution.csv"), size_rows(r))?;
     if r.case.output.write_events {
-        write_csv(&dir.join("events.csv"), &event_rows(r))?;
+        write_csv(
+            &dir.join("events.csv"),
+            r.sim.events.iter().map(EventRow::from),
+        )?;
     }
-    write_csv(&dir.join("particles.csv"), &particle_rows(r))?;
-    write_csv(&dir.join("lineage.csv"), &lineage_rows(r))?;
+    write_csv(&dir.join("particles.csv"), particle_rows(r))?;
+    write_csv(&dir.join("lineage.csv"), lineage_rows(r))?;
     write_paraview(dir, r)?;
     Ok(())
 }
@@ -246,12 +249,14 @@ fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> {
     fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<(), String> {
+/// Writes `rows` as they come: a row is never held longer than its line, so
+/// the output of ten million particles needs no copy of them in memory.
+fn write_csv<T: Serialize>(path: &Path, rows: impl IntoIterator<Item = T>) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
     let file = fs::File::create(path).map_err(|e| err(&e))?;
     let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
     for row in rows {
-        w.serialize(row).map_err(|e| err(&e))?;
+        w.serialize(&row).map_err(|e| err(&e))?;
     }
     let mut inner = w.into_inner().map_err(|e| err(&e))?;
     inner.flush().map_err(|e| err(&e))
@@ -265,20 +270,18 @@ struct SizeRow {
     count: u64,
 }
 
-fn size_rows(r: &RunResult) -> Vec<SizeRow> {
-    let mut rows = Vec::new();
-    for s in &r.snapshots {
-        for (k, &count) in s.counts.iter().enumerate() {
+fn size_rows(r: &RunResult) -> impl Iterator<Item = SizeRow> + '_ {
+    r.snapshots.iter().flat_map(move |s| {
+        s.counts.iter().enumerate().map(move |(k, &count)| {
             let lo = r.bin_origin_m + k as f64 * r.bin_width_m;
-            rows.push(SizeRow {
+            SizeRow {
                 time_s: s.time_s,
                 bin_lower_um: lo * 1e6,
                 bin_upper_um: (lo + r.bin_width_m) * 1e6,
                 count,
-            });
-        }
-    }
-    rows
+            }
+        })
+    })
 }
 
 /// One row of `events.csv`, written by runs and read back by `story`.
@@ -336,10 +339,6 @@ impl From<EventRow> for CollisionEvent {
     }
 }
 
-fn event_rows(r: &RunResult) -> Vec<EventRow> {
-    r.sim.events.iter().map(EventRow::from).collect()
-}
-
 #[derive(Serialize)]
 struct ParticleRow {
     id: u32,
@@ -361,38 +360,36 @@ struct ParticleRow {
     vz_m_s: Option<f64>,
 }
 
-fn particle_rows(r: &RunResult) -> Vec<ParticleRow> {
+fn particle_rows(r: &RunResult) -> impl Iterator<Item = ParticleRow> + '_ {
     let p = &r.sim.particles;
-    let mut at = vec![None; r.lineage.histories.len()];
+    // Storage slot of each survivor's id (u32::MAX: absorbed).
+    let mut at = vec![u32::MAX; r.lineage.histories.len()];
     for (k, &id) in p.id.iter().enumerate() {
-        at[id as usize] = Some(k);
+        at[id as usize] = k as u32;
     }
-    r.lineage
-        .histories
-        .iter()
-        .map(|h| {
-            let k = at[h.id as usize];
-            let x = k.map(|k| p.pos[k]);
-            let v = k.map(|k| p.vel[k]);
-            ParticleRow {
-                id: h.id,
-                initial_diameter_m: h.initial_diameter_m,
-                final_diameter_m: h.final_diameter_m,
-                fate: h.fate.name(),
-                absorbed_by: h.absorbed_by,
-                absorbed_at_s: h.absorbed_at_s,
-                absorbed_direct: h.merges.len(),
-                absorbed_total: h.absorbed_total,
-                root_id: h.root_id,
-                x_m: x.map(|x| x.x),
-                y_m: x.map(|x| x.y),
-                z_m: x.map(|x| x.z),
-                vx_m_s: v.map(|v| v.x),
-                vy_m_s: v.map(|v| v.y),
-                vz_m_s: v.map(|v| v.z),
-            }
-        })
-        .collect()
+    r.lineage.histories.iter().map(move |h| {
+        let slot = at[h.id as usize];
+        let k = (slot != u32::MAX).then_some(slot as usize);
+        let x = k.map(|k| p.pos[k]);
+        let v = k.map(|k| p.vel[k]);
+        ParticleRow {
+            id: h.id,
+            initial_diameter_m: h.initial_diameter_m,
+            final_diameter_m: h.final_diameter_m,
+            fate: h.fate.name(),
+            absorbed_by: h.absorbed_by,
+            absorbed_at_s: h.absorbed_at_s,
+            absorbed_direct: h.merges.len(),
+            absorbed_total: h.absorbed_total,
+            root_id: h.root_id,
+            x_m: x.map(|x| x.x),
+            y_m: x.map(|x| x.y),
+            z_m: x.map(|x| x.z),
+            vx_m_s: v.map(|v| v.x),
+            vy_m_s: v.map(|v| v.y),
+            vz_m_s: v.map(|v| v.z),
+        }
+    })
 }
 
 /// One merge of a survivor's lineage tree, as a row of `lineage.csv`.
@@ -423,19 +420,17 @@ impl LineageRow {
 }
 
 /// The lineage tree of every survivor that absorbed anything.
-fn lineage_rows(r: &RunResult) -> Vec<LineageRow> {
-    let mut rows = Vec::new();
-    for h in r
-        .lineage
+fn lineage_rows(r: &RunResult) -> impl Iterator<Item = LineageRow> + '_ {
+    r.lineage
         .histories
         .iter()
         .filter(|h| h.fate == Fate::Grower)
-    {
-        for (depth, parent, m) in r.lineage.tree(h.id) {
-            rows.push(LineageRow::new(h.id, depth, parent, &m));
-        }
-    }
-    rows
+        .flat_map(|h| {
+            r.lineage
+                .tree(h.id)
+                .into_iter()
+                .map(move |(depth, parent, m)| LineageRow::new(h.id, depth, parent, &m))
+        })
 }
 
 /// `summary.json`: the resolved inputs and every headline result, units in the names.
