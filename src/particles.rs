@@ -172,50 +172,15 @@ impl Particles {
         }
     }
 
-    /// Keeps the particles whose `alive` flag is set, in their order.
-    pub fn retain(&mut self, alive: &[bool]) {
-        // Few particles die in a step: slide each run of survivors down in one
-        // block move, and leave everything before the first gap in place.
-        fn keep<T: Copy>(v: &mut Vec<T>, alive: &[bool]) {
-            let Some(mut k) = alive.iter().position(|&a| !a) else {
-                return;
-            };
-            let mut i = k;
-            while i < v.len() {
-                while i < v.len() && !alive[i] {
-                    i += 1;
-                }
-                let run = i;
-                while i < v.len() && alive[i] {
-                    i += 1;
-                }
-                v.copy_within(run..i, k);
-                k += i - run;
-            }
-            v.truncate(k);
-        }
-        keep(&mut self.id, alive);
-        keep(&mut self.pos, alive);
-        keep(&mut self.vel, alive);
-        keep(&mut self.us, alive);
-        keep(&mut self.diameter, alive);
-    }
-
     /// Rearranges storage so that slot k holds the particle that was at
-    /// `order[k]`; `scratch` is reused storage of the same kind.
-    pub fn permute(&mut self, order: &[u32], scratch: &mut Particles) {
-        fn gather<T: Copy + Send + Sync>(src: &[T], order: &[u32], dst: &mut Vec<T>) {
-            order
-                .par_iter()
-                .map(|&i| src[i as usize])
-                .collect_into_vec(dst);
-        }
-        gather(&self.id, order, &mut scratch.id);
-        gather(&self.pos, order, &mut scratch.pos);
-        gather(&self.vel, order, &mut scratch.vel);
-        gather(&self.us, order, &mut scratch.us);
-        gather(&self.diameter, order, &mut scratch.diameter);
-        std::mem::swap(self, scratch);
+    /// `order[k]` (particles `order` leaves out are dropped), one field at a
+    /// time through `scratch`, so the copy costs one field, not all of them.
+    pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+        gather(&mut self.id, order, &mut scratch.u32s);
+        gather(&mut self.pos, order, &mut scratch.vectors);
+        gather(&mut self.vel, order, &mut scratch.vectors);
+        gather(&mut self.us, order, &mut scratch.vectors);
+        gather(&mut self.diameter, order, &mut scratch.scalars);
     }
 
     /// Sum of d^3; total volume is pi/6 times this.
@@ -224,27 +189,84 @@ impl Particles {
     }
 }
 
+/// Reused storage for `Particles::permute` and `gather`, one array per field type.
+#[derive(Debug, Default)]
+pub struct PermuteScratch {
+    pub u32s: Vec<u32>,
+    pub vectors: Vec<Vec3>,
+    pub scalars: Vec<f64>,
+}
+
+/// `v` rearranged so that slot k holds what was at `order[k]`, through
+/// `scratch` (which is left holding the old contents).
+pub fn gather<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+    order
+        .par_iter()
+        .map(|&i| v[i as usize])
+        .collect_into_vec(scratch);
+    std::mem::swap(v, scratch);
+}
+
+/// As `gather` for a full permutation `order`, in place by following its
+/// cycles: no second copy of `v`, for the largest arrays of a step.
+pub fn permute_in_place<T: Copy>(v: &mut [T], order: &[u32]) {
+    debug_assert_eq!(v.len(), order.len());
+    let mut done = vec![false; v.len()];
+    for start in 0..v.len() {
+        if done[start] {
+            continue;
+        }
+        let first = v[start];
+        let mut k = start;
+        loop {
+            done[k] = true;
+            let from = order[k] as usize;
+            if from == start {
+                v[k] = first;
+                break;
+            }
+            v[k] = v[from];
+            k = from;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn retain_keeps_survivors_in_order() {
+    fn permute_reorders_and_drops() {
         let n = 50;
         let pos: Vec<Vec3> = (0..n).map(|i| Vec3::new(i as f64, 0.0, 0.0)).collect();
-        // Gaps at the start, in runs, alone and at the end.
+        let d: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut p = Particles::given(&pos, &pos, &d);
+        // Reversed, with gaps at the start, in runs, alone and at the end.
         let dead = [0, 1, 7, 8, 9, 20, 33, 48, 49];
-        let alive: Vec<bool> = (0..n).map(|i| !dead.contains(&i)).collect();
-        let mut p = Particles::given(&pos, &pos, &vec![1e-6; n]);
-        p.retain(&alive);
-        let want: Vec<u32> = (0..n as u32)
+        let order: Vec<u32> = (0..n as u32)
+            .rev()
             .filter(|i| !dead.contains(&(*i as usize)))
             .collect();
-        assert_eq!(p.id, want);
-        assert!(p.pos.iter().zip(&want).all(|(x, &i)| x.x == i as f64));
-        assert_eq!(p.diameter.len(), want.len());
-        p.retain(&vec![true; want.len()]);
-        assert_eq!(p.id, want);
+        p.permute(&order, &mut PermuteScratch::default());
+        assert_eq!(p.id, order);
+        for (k, &i) in order.iter().enumerate() {
+            assert_eq!((p.pos[k].x, p.vel[k].x, p.diameter[k]), (i as f64, i as f64, i as f64));
+        }
+        assert_eq!(p.us.len(), order.len());
+    }
+
+    #[test]
+    fn permutation_in_place_is_the_gather() {
+        use rand::seq::SliceRandom;
+        let mut rng = stream(3, Purpose::Placement, 0, 0);
+        let mut order: Vec<u32> = (0..1000).collect();
+        order.shuffle(&mut rng);
+        let v: Vec<f64> = (0..1000).map(|i| i as f64 * 0.5).collect();
+        let mut w = v.clone();
+        permute_in_place(&mut w, &order);
+        let mut g = v.clone();
+        gather(&mut g, &order, &mut Vec::new());
+        assert_eq!(w, g);
     }
 
     #[test]

@@ -15,7 +15,7 @@ use crate::collision::pair_search::{cells_for_count, PairSearch};
 use crate::collision::stochastic_cells::StochasticCells;
 use crate::fluid::path::Path;
 use crate::fluid::{FluidModel, ParticleView};
-use crate::particles::Particles;
+use crate::particles::{gather, permute_in_place, Particles, PermuteScratch};
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::drag::relaxation_time;
 use crate::physics::gas::Gas;
@@ -154,7 +154,7 @@ pub struct Simulation {
     /// Pairs that touched and have not separated since (trajectory modes).
     pub(crate) encounters: Encounters,
     stochastic: StochasticCells,
-    sort_scratch: Particles,
+    sort_scratch: PermuteScratch,
 }
 
 impl Simulation {
@@ -201,7 +201,7 @@ impl Simulation {
             queue: ContactQueue::default(),
             encounters: Encounters::default(),
             stochastic: StochasticCells::default(),
-            sort_scratch: Particles::default(),
+            sort_scratch: PermuteScratch::default(),
         }
     }
 
@@ -246,7 +246,7 @@ impl Simulation {
         self.search = PairSearch::default();
         self.queue = ContactQueue::default();
         self.stochastic = StochasticCells::default();
-        self.sort_scratch = Particles::default();
+        self.sort_scratch = PermuteScratch::default();
     }
 
     /// Mean diameter of all particles at this moment, m.
@@ -346,8 +346,8 @@ impl Simulation {
             self.grid.build(&self.particles.pos, n, edge);
             let order = self.grid.order();
             self.particles.permute(order, &mut self.sort_scratch);
-            self.tau = order.par_iter().map(|&i| self.tau[i as usize]).collect();
-            self.paths = order.par_iter().map(|&i| self.paths[i as usize]).collect();
+            gather(&mut self.tau, order, &mut self.sort_scratch.scalars);
+            permute_in_place(&mut self.paths, order);
             self.grid.adopt_order();
             self.grid_fresh = true;
             let p = &self.particles;

@@ -17,8 +17,6 @@ pub struct CellGrid {
     items: Vec<u32>,
     /// Cell of each particle.
     cell_of: Vec<u32>,
-    /// Position of each particle in `items`.
-    slot: Vec<u32>,
     /// Reused storage for renumbering.
     spare: Vec<u32>,
 }
@@ -68,14 +66,6 @@ impl CellGrid {
                 *at += 1;
             }
         }
-        self.slot.clear();
-        if n < 3 {
-            // Only grids too small for the half stencil look particles up by index.
-            self.slot.resize(positions.len(), 0);
-            for (k, &i) in self.items.iter().enumerate() {
-                self.slot[i as usize] = k as u32;
-            }
-        }
     }
 
     pub fn cells_per_edge(&self) -> usize {
@@ -113,21 +103,11 @@ impl CellGrid {
         for (k, i) in self.items.iter_mut().enumerate() {
             *i = k as u32;
         }
-        if !self.slot.is_empty() {
-            self.slot.clear();
-            self.slot.extend(0..self.items.len() as u32);
-        }
     }
 
     /// All particle indices in cell order.
     pub fn order(&self) -> &[u32] {
         &self.items
-    }
-
-    /// Where particle `i` lies in the cell-ordered list (grids of fewer than 3
-    /// cells an edge only).
-    pub fn slot_of(&self, i: usize) -> usize {
-        self.slot[i] as usize
     }
 
     /// Where cell `c`'s particles lie in the cell-ordered list.
