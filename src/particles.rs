@@ -99,7 +99,12 @@ impl Particles {
         let mut pos: Vec<Vec3> = Vec::with_capacity(count);
         let cell = |x: &Vec3| [0, 1, 2].map(|k| ((x[k] / h) as usize).min(n - 1));
         let flat = |c: [usize; 3]| (c[0] * n + c[1]) * n + c[2];
-        let reach: isize = if n >= 3 { 1 } else { 0 };
+        // Cells at least twice the largest contact distance (the usual case
+        // below a few percent volume fraction): a new particle can only touch
+        // those in its own cell and, along each axis, the neighbour on the side
+        // of the cell it lies in, 8 cells instead of 27.
+        let half_stencil = h >= 2.0 * diameter;
+        let span: isize = if n >= 3 { 1 } else { 0 };
         for (placed, &d) in diameters.iter().enumerate() {
             let contact2 = |j: usize| (0.5 * (d + diameters[j])).powi(2);
             let mut ok = None;
@@ -107,15 +112,26 @@ impl Particles {
                 let x = Vec3::new(rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>()) * bx.edge;
                 let x = bx.wrap(x);
                 let c = cell(&x);
+                // The offsets to visit along each axis.
+                let range = |k: usize| -> (isize, isize) {
+                    if !half_stencil {
+                        (-span, span)
+                    } else if x[k] - c[k] as f64 * h < 0.5 * h {
+                        (-1, 0)
+                    } else {
+                        (0, 1)
+                    }
+                };
+                let (rx, ry, rz) = (range(0), range(1), range(2));
                 let overlaps = if n < 3 {
                     pos.iter()
                         .enumerate()
                         .any(|(j, p)| bx.min_image(&x, p).norm_squared() < contact2(j))
                 } else {
                     let mut hit = false;
-                    'search: for dx in -reach..=reach {
-                        for dy in -reach..=reach {
-                            for dz in -reach..=reach {
+                    'search: for dx in rx.0..=rx.1 {
+                        for dy in ry.0..=ry.1 {
+                            for dz in rz.0..=rz.1 {
                                 let w = |c: usize, d: isize| {
                                     ((c as isize + d).rem_euclid(n as isize)) as usize
                                 };

@@ -912,6 +912,7 @@ fn run_in_pool(
         // velocity seen starts as the model draws it.
         sim.particles.vel.copy_from_slice(&state.vel);
     }
+    sim.sort_into_cells();
     let (initial_momentum, initial_kinetic_energy) = momentum_and_energy(&sim);
     let (origin, width) = size_bins(case, &initial_diameters);
     let steps = case.steps();

@@ -491,11 +491,25 @@ impl Simulation {
     /// almost in order. The order depends on positions only, never on thread
     /// count.
     fn stage_compact(&mut self) {
-        let alive = (self.n_alive < self.particles.len()).then_some(&self.alive[..]);
         let n = match self.grid.cells_per_edge() {
             0 => cells_for_count(self.n_alive),
             n => n,
         };
+        self.sort_storage(n, self.n_alive < self.particles.len());
+    }
+
+    /// Sorts storage into the cell order of the grid the first step will
+    /// most likely use, so that it starts with particles near in space near
+    /// in memory (placement leaves them in random order).
+    pub fn sort_into_cells(&mut self) {
+        self.sort_storage(cells_for_count(self.particles.len()), false);
+    }
+
+    /// Builds the grid of `n` cells an edge on the current positions and
+    /// stores the particles in its order, leaving out the absorbed ones
+    /// when `drop_dead`.
+    fn sort_storage(&mut self, n: usize, drop_dead: bool) {
+        let alive = drop_dead.then_some(&self.alive[..]);
         self.grid
             .build_alive(&self.particles.pos, alive, n, self.settings.bx.edge);
         self.particles
