@@ -15,7 +15,7 @@ use rayon::prelude::*;
 const CHUNKS: usize = 64;
 /// Trajectory cells per particle when the contact reach allows cells that
 /// small: fewer cells cost less memory traffic, more cells fewer pair tests.
-pub const CELLS_PER_PARTICLE: f64 = 1.0;
+pub const CELLS_PER_PARTICLE: f64 = 4.0;
 
 /// The step moves particles so far that pairs within `needed` m may touch,
 /// more than half the box edge: minimum images stop being unique.
