@@ -30,12 +30,34 @@ fn mix(mut z: u64) -> u64 {
 
 /// A generator for (seed, purpose, a, b): e.g. (particle id, step).
 pub fn stream(seed: u64, purpose: Purpose, a: u64, b: u64) -> Pcg64Mcg {
-    let h1 = mix(seed ^ mix(purpose as u64));
-    let h2 = mix(h1 ^ a);
-    let h3 = mix(h2 ^ mix(b ^ 0x5851_F42D_4C95_7F2D));
-    // The MCG state must be odd; the high half adds independent bits.
-    let state = ((h3 as u128) << 64 | (mix(h3 ^ h2) as u128)) | 1;
-    Pcg64Mcg::new(state)
+    Streams::new(seed, purpose, b).get(a)
+}
+
+/// The streams (seed, purpose, a, b) for one b and any a, with the part of
+/// the key that does not depend on a mixed once: a step draws one stream per
+/// particle, and the mixing is a fifth of the cost of its fluid velocity.
+#[derive(Debug, Clone, Copy)]
+pub struct Streams {
+    h1: u64,
+    hb: u64,
+}
+
+impl Streams {
+    pub fn new(seed: u64, purpose: Purpose, b: u64) -> Streams {
+        Streams {
+            h1: mix(seed ^ mix(purpose as u64)),
+            hb: mix(b ^ 0x5851_F42D_4C95_7F2D),
+        }
+    }
+
+    /// The generator of (seed, purpose, a, b), the same as `stream` gives.
+    pub fn get(&self, a: u64) -> Pcg64Mcg {
+        let h2 = mix(self.h1 ^ a);
+        let h3 = mix(h2 ^ self.hb);
+        // The MCG state must be odd; the high half adds independent bits.
+        let state = ((h3 as u128) << 64 | (mix(h3 ^ h2) as u128)) | 1;
+        Pcg64Mcg::new(state)
+    }
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 
 use crate::fluid::{Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;
-use crate::rng::{stream, Purpose};
+use crate::rng::{stream, Purpose, Streams};
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
@@ -49,7 +49,8 @@ impl Langevin {
         // The memory factor and the noise amplitude are the same for every particle.
         let r = (-self.dt / self.lagrangian_time).exp();
         let noise = self.u_rms * (1.0 - r * r).sqrt();
-        let (seed, drag) = (self.seed, self.drag);
+        let drag = self.drag;
+        let streams = Streams::new(self.seed, Purpose::FluidVelocity, step);
         us.par_iter_mut()
             .zip(tau.par_iter_mut())
             .zip(
@@ -58,7 +59,7 @@ impl Langevin {
                     .zip(p.diameter.par_iter()),
             )
             .for_each(|((us, tau), ((&v, &id), &d))| {
-                let mut rng = stream(seed, Purpose::FluidVelocity, id as u64, step);
+                let mut rng = streams.get(id as u64);
                 *us = *us * r + normal3(&mut rng) * noise;
                 *tau = drag.tau(d, (*us - v).norm());
             });
