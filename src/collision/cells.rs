@@ -52,9 +52,7 @@ impl CellGrid {
                 count += 1;
             }
         }
-        for c in 2..cells + 2 {
-            self.start[c] += self.start[c - 1];
-        }
+        prefix_sum(&mut self.start[2..]);
         self.items.clear();
         self.items.resize(count, 0);
         // Walk particles in index order so each cell's list is ascending, which
@@ -221,9 +219,49 @@ impl CellGrid {
     }
 }
 
+/// Entries per parallel task of `prefix_sum`.
+const PREFIX_CHUNK: usize = 1 << 14;
+
+/// Inclusive prefix sum of `v` in place, in parallel over chunks (a grid has
+/// several cells per particle, so this is the longest loop of a sort).
+fn prefix_sum(v: &mut [u32]) {
+    let mut totals: Vec<u32> = v
+        .par_chunks_mut(PREFIX_CHUNK)
+        .map(|chunk| {
+            let mut sum = 0;
+            for x in chunk.iter_mut() {
+                sum += *x;
+                *x = sum;
+            }
+            sum
+        })
+        .collect();
+    let mut carry = 0;
+    for t in totals.iter_mut() {
+        (*t, carry) = (carry, carry + *t);
+    }
+    v.par_chunks_mut(PREFIX_CHUNK)
+        .zip(totals.par_iter())
+        .for_each(|(chunk, &offset)| chunk.iter_mut().for_each(|x| *x += offset));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parallel_prefix_sum_is_the_serial_one() {
+        for len in [0, 1, PREFIX_CHUNK - 1, PREFIX_CHUNK, 3 * PREFIX_CHUNK + 17] {
+            let v: Vec<u32> = (0..len as u32).map(|i| i % 7).collect();
+            let mut p = v.clone();
+            prefix_sum(&mut p);
+            let mut sum = 0;
+            for (k, &x) in v.iter().enumerate() {
+                sum += x;
+                assert_eq!(p[k], sum);
+            }
+        }
+    }
 
     #[test]
     fn neighbours_wrap_and_are_unique() {
