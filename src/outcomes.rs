@@ -47,7 +47,7 @@ impl Simulation {
         if u <= 0.0 || !n.iter().all(|c| c.is_finite()) {
             // The secants meet but the particles themselves are not approaching
             // (or touch at round-off): no collision; the pair passes.
-            self.encounters.insert(id_i, id_j);
+            self.encounters.insert(i, j);
             self.counts.touches_without_approach += 1;
             return;
         }
@@ -66,7 +66,7 @@ impl Simulation {
             self.counts.paper_draws += 1;
             if rng.gen::<f64>() >= p_c {
                 self.counts.paper_rejected_contacts += 1;
-                self.encounters.insert(id_i, id_j);
+                self.encounters.insert(i, j);
                 return;
             }
         }
@@ -94,7 +94,7 @@ impl Simulation {
             // small against tau_p): then the pair is an encounter until apart.
             let w = self.paths[j].remaining_from(t, dt) - self.paths[i].remaining_from(t, dt);
             if r.dot(&w) < 0.0 {
-                self.encounters.insert(id_i, id_j);
+                self.encounters.insert(i, j);
             }
             self.retest(i, t);
             self.retest(j, t);

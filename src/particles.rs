@@ -266,7 +266,10 @@ mod tests {
         p.permute(&order, &mut PermuteScratch::default());
         assert_eq!(p.id, order);
         for (k, &i) in order.iter().enumerate() {
-            assert_eq!((p.pos[k].x, p.vel[k].x, p.diameter[k]), (i as f64, i as f64, i as f64));
+            assert_eq!(
+                (p.pos[k].x, p.vel[k].x, p.diameter[k]),
+                (i as f64, i as f64, i as f64)
+            );
         }
         assert_eq!(p.us.len(), order.len());
     }

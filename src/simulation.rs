@@ -117,8 +117,13 @@ pub struct SimState {
     pub p12_max: f64,
     /// The running sum of diameters (eq. (2)'s domain mean), kept to the bit.
     pub sum_d: f64,
+    /// Pairs in an encounter, by particle id.
     pub encounters: Vec<(u32, u32)>,
     pub fluid: Vec<f64>,
+    /// Cells per edge of the grid storage is sorted by (0: none), so that a
+    /// continued run keeps the grid the uninterrupted one would have kept.
+    #[serde(default)]
+    pub grid_cells_per_edge: usize,
 }
 
 pub struct Simulation {
@@ -215,14 +220,19 @@ impl Simulation {
             events: self.events.clone(),
             p12_max: self.p12_max,
             sum_d: self.sum_d,
-            encounters: self.encounters.pairs(),
+            encounters: self.encounters.id_pairs(&self.particles.id),
             fluid: self.fluid.state(),
+            grid_cells_per_edge: if self.grid_fresh {
+                self.grid.cells_per_edge()
+            } else {
+                0
+            },
         }
     }
 
     /// A simulation continuing from `state` exactly as the one that took it
-    /// would have (the grid is rebuilt from the same storage order, which
-    /// gives the grid that would have been reused).
+    /// would have (storage is in the order of the grid it names, so rebuilding
+    /// that grid gives the grid that would have been reused).
     pub fn restore(settings: Settings, state: SimState) -> Result<Simulation, SimulationError> {
         let mut fluid = settings.motion.clone();
         fluid.restore(&state.fluid).map_err(SimulationError)?;
@@ -232,7 +242,10 @@ impl Simulation {
         sim.counts = state.counts;
         sim.events = state.events;
         sim.p12_max = state.p12_max;
-        sim.encounters = Encounters::from_pairs(&state.encounters);
+        sim.encounters = Encounters::from_id_pairs(&state.encounters, &sim.particles.id);
+        if state.grid_cells_per_edge > 0 {
+            sim.sort_storage(state.grid_cells_per_edge, false);
+        }
         Ok(sim)
     }
 
@@ -266,9 +279,6 @@ impl Simulation {
         lap(&mut self.stage_times.paths);
         match self.settings.detection {
             DetectionMode::Trajectory | DetectionMode::Paper => {
-                let p = &self.particles;
-                self.encounters
-                    .prune(&p.id, &p.pos, &p.diameter, &self.settings.bx);
                 self.stage_cells_for_trajectories()?;
                 lap(&mut self.stage_times.cells);
                 self.stage_candidate_pairs();
@@ -317,8 +327,11 @@ impl Simulation {
             .par_iter()
             .zip(p.us.par_iter())
             .zip(self.tau.par_iter())
-            .map(|((&v, &us), &tau)| Path::start(0.0, Vec3::zeros(), v, us, tau, dt))
-            .collect_into_vec(&mut self.paths);
+            .map(|((&v, &us), &tau)| {
+                let q = Path::start(0.0, Vec3::zeros(), v, us, tau, dt);
+                (q, q.disp.norm())
+            })
+            .unzip_into_vecs(&mut self.paths, self.search.extents_mut());
         self.alive.clear();
         self.alive.resize(n, true);
         self.queue.reset(n);
@@ -328,9 +341,14 @@ impl Simulation {
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
         let p = &self.particles;
         let edge = self.settings.bx.edge;
+        let current = if self.grid_fresh {
+            self.grid.cells_per_edge()
+        } else {
+            0
+        };
         let n = self
             .search
-            .cells_per_edge(&p.diameter, &self.paths, edge)
+            .cells_per_edge(&p.diameter, edge, current)
             .map_err(|e| {
                 SimulationError(format!(
                     "step {}: particles move up to {:.3e} m in one step (run.dt_s = {:e} s), so pairs within \
@@ -344,16 +362,19 @@ impl Simulation {
         // cell size) storage is sorted into the order of a new grid here.
         if !(self.grid_fresh && self.grid.cells_per_edge() == n) {
             self.grid.build(&self.particles.pos, n, edge);
+            let grid = &self.grid;
+            self.encounters.remap(|s| grid.new_slot(s));
             let order = self.grid.order();
             self.particles.permute(order, &mut self.sort_scratch);
             gather(&mut self.tau, order, &mut self.sort_scratch.scalars);
+            gather(
+                self.search.extents_mut(),
+                order,
+                &mut self.sort_scratch.scalars,
+            );
             permute_in_place(&mut self.paths, order);
             self.grid.adopt_order();
             self.grid_fresh = true;
-            let p = &self.particles;
-            self.search
-                .cells_per_edge(&p.diameter, &self.paths, edge)
-                .expect("the reach does not depend on storage order");
         }
         Ok(())
     }
@@ -380,10 +401,7 @@ impl Simulation {
         let mut processed = 0usize;
         while let Some(c) = self.queue.pop_valid(&self.alive) {
             let (i, j) = (c.i as usize, c.j as usize);
-            if self
-                .encounters
-                .contains(self.particles.id[i], self.particles.id[j])
-            {
+            if self.encounters.contains(i, j) {
                 continue;
             }
             processed += 1;
@@ -507,14 +525,21 @@ impl Simulation {
 
     /// Builds the grid of `n` cells an edge on the current positions and
     /// stores the particles in its order, leaving out the absorbed ones
-    /// when `drop_dead`.
+    /// when `drop_dead`; encounters follow their particles, and end for
+    /// pairs now apart.
     fn sort_storage(&mut self, n: usize, drop_dead: bool) {
         let alive = drop_dead.then_some(&self.alive[..]);
         self.grid
             .build_alive(&self.particles.pos, alive, n, self.settings.bx.edge);
+        let grid = &self.grid;
+        self.encounters.remap(|s| grid.new_slot(s));
         self.particles
             .permute(self.grid.order(), &mut self.sort_scratch);
         self.grid.adopt_order();
         self.grid_fresh = true;
+        // Pairs in an encounter that are now apart may collide again.
+        let p = &self.particles;
+        self.encounters
+            .prune(&p.pos, &p.diameter, &self.settings.bx);
     }
 }

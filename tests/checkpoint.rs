@@ -89,6 +89,15 @@ fn a_resumed_langevin_run_is_the_uninterrupted_run() {
 }
 
 #[test]
+fn a_resumed_run_keeps_the_cell_grid_it_had() {
+    // 4 N just above 39^3: the first merges lower the preferred grid to 38
+    // cells an edge, and the run keeps its 39 (every change of grid re-sorts
+    // storage); the checkpoint must carry that, or the resumed run sorts
+    // storage otherwise and its events come in another order.
+    interrupted_then_resumed(&["particles.count=14835"]);
+}
+
+#[test]
 fn a_resumed_correlated_run_is_the_uninterrupted_run() {
     // The box acceleration is state carried in the checkpoint.
     interrupted_then_resumed(&[

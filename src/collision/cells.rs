@@ -103,6 +103,14 @@ impl CellGrid {
         }
     }
 
+    /// Between `build` and `adopt_order`: where particle `i` now lies in the
+    /// cell-ordered list, or None if the build left it out.
+    pub fn new_slot(&self, i: u32) -> Option<u32> {
+        self.cell_range(self.cell_of[i as usize] as usize)
+            .find(|&k| self.items[k] == i)
+            .map(|k| k as u32)
+    }
+
     /// All particle indices in cell order.
     pub fn order(&self) -> &[u32] {
         &self.items

@@ -59,19 +59,22 @@ impl PairSearch {
     /// Cells at least as large as the largest contact distance plus the
     /// largest relative displacement in the step, so no pair that can touch
     /// is missed, but no more than CELLS_PER_PARTICLE: the row-wise stencil
-    /// makes empty cells cheap.
+    /// makes empty cells cheap. Reads the extents the step stored in
+    /// `extents_mut`. `current` is the cells per edge of the grid storage is
+    /// sorted by (0: none): it is kept while large enough and within a
+    /// factor 1.25 of the preferred count, since each change of grid re-sorts
+    /// all of storage (merges lower the count a little every step).
     pub fn cells_per_edge(
         &mut self,
         diameter: &[f64],
-        paths: &[Path],
         edge: f64,
+        current: usize,
     ) -> Result<usize, ReachTooLong> {
-        self.d_max = diameter.par_iter().cloned().reduce(|| 0.0, f64::max);
-        paths
+        (self.d_max, self.ext_max) = diameter
             .par_iter()
-            .map(|q| q.disp.norm())
-            .collect_into_vec(&mut self.extent);
-        self.ext_max = self.extent.par_iter().cloned().reduce(|| 0.0, f64::max);
+            .zip(self.extent.par_iter())
+            .map(|(&d, &e)| (d, e))
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
         let needed = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9);
         if 2.0 * needed >= edge {
             return Err(ReachTooLong {
@@ -79,8 +82,14 @@ impl PairSearch {
                 largest_extent: self.ext_max,
             });
         }
-        let by_size = (edge / needed).floor() as usize;
-        Ok(by_size.min(cells_for_count(diameter.len())).max(1))
+        let largest = (edge / needed).floor() as usize;
+        let preferred = largest.min(cells_for_count(diameter.len())).max(1);
+        let near_preferred = 4 * preferred <= 5 * current && 4 * current <= 5 * preferred;
+        Ok(if current <= largest && near_preferred {
+            current
+        } else {
+            preferred
+        })
     }
 
     /// Every pair in neighbouring cells, tested over the whole step, in
@@ -167,6 +176,12 @@ impl PairSearch {
         for out in &self.chunk_candidates {
             queue.extend(out);
         }
+    }
+
+    /// Where the step stores each particle's extent: the largest distance of
+    /// its path from its start-of-step position, m (the step's paths give it).
+    pub fn extents_mut(&mut self) -> &mut Vec<f64> {
+        &mut self.extent
     }
 
     /// Particle `k` has a new path (and possibly a new diameter `d`).
