@@ -187,6 +187,7 @@ impl PairSearch {
     /// Particle `k` has a new path (and possibly a new diameter `d`).
     pub fn path_changed(&mut self, k: usize, path: &Path, d: f64) {
         self.extent[k] = path.extent();
+        self.near[k].1 = 0.5 * d + self.extent[k];
         self.ext_max = self.ext_max.max(self.extent[k]);
         self.d_max = self.d_max.max(d);
     }
@@ -212,19 +213,21 @@ impl PairSearch {
         let reach = ext_a + self.ext_max + 0.5 * (diameter[a] + self.d_max);
         let layers = (reach / grid.cell_edge()).ceil() as usize;
         let (oa, wa) = (pa.offset_at(t, dt), pa.remaining_from(t, dt));
-        let extent = &self.extent;
+        // The reach of a (radius + extent), with a margin for round-off: the
+        // test against it only rejects pairs that cannot touch.
+        let reach_a = (0.5 * diameter[a] + ext_a) * (1.0 + 1e-12);
+        let near = &self.near;
         grid.for_each_near(grid.coords_of(a), layers, |j| {
             let j = j as usize;
-            if j == a || !alive[j] {
+            // Each path stays within its extent of its start-of-step position;
+            // `near` is one read for both the position and the reach.
+            let (xj, reach_j) = near[j];
+            let home = bx.min_image(&pos[a], &xj);
+            let far = reach_a + reach_j * (1.0 + 1e-12);
+            if home.norm_squared() > far * far || j == a || !alive[j] {
                 return;
             }
-            // Each path stays within its extent of its start-of-step position.
-            let home = bx.min_image(&pos[a], &pos[j]);
             let contact = 0.5 * (diameter[a] + diameter[j]);
-            let far = ext_a + extent[j] + contact;
-            if home.norm_squared() > far * far {
-                return;
-            }
             let q = paths[j];
             let r = home + q.offset_at(t, dt) - oa;
             let w = q.remaining_from(t, dt) - wa;
