@@ -5,6 +5,36 @@
 use crate::periodic::Vec3;
 use rayon::prelude::*;
 
+/// Which cell of a grid of `n` cells an edge a position (wrapped into the
+/// box) lies in.
+#[derive(Debug, Clone, Copy)]
+struct CellIndex {
+    n: usize,
+    /// Cell edge, m, and its inverse.
+    h: f64,
+    inv_h: f64,
+}
+
+impl CellIndex {
+    fn new(n: usize, edge: f64) -> CellIndex {
+        let n = n.max(1);
+        let h = edge / n as f64;
+        CellIndex {
+            n,
+            h,
+            inv_h: 1.0 / h,
+        }
+    }
+
+    /// The flat index of the cell of `x`. (Through i32: the float to
+    /// unsigned conversion costs half as much again on x86-64.)
+    fn of(&self, x: &Vec3) -> u32 {
+        let top = self.n as i32 - 1;
+        let c = [0, 1, 2].map(|k| ((x[k] * self.inv_h) as i32).clamp(0, top) as usize);
+        CellGrid::flat_of(self.n, c) as u32
+    }
+}
+
 #[derive(Debug, Default)]
 pub struct CellGrid {
     /// Cells per box edge.
@@ -30,15 +60,19 @@ impl CellGrid {
     /// As `build`, leaving out the particles that are not `alive` (all are
     /// when `alive` is None): `order()` then lists the survivors only.
     pub fn build_alive(&mut self, positions: &[Vec3], alive: Option<&[bool]>, n: usize, edge: f64) {
-        let n = n.max(1);
-        self.n = n;
-        self.h = edge / n as f64;
-        let cells = n * n * n;
-        let inv_h = 1.0 / self.h;
+        let index = CellIndex::new(n, edge);
         positions
             .par_iter()
-            .map(|x| Self::flat_of(n, Self::coords_in(n, x, inv_h)) as u32)
+            .map(|x| index.of(x))
             .collect_into_vec(&mut self.cell_of);
+        self.sort(alive, index);
+    }
+
+    /// The counting sort of the particles by `cell_of`, cells of `index`.
+    fn sort(&mut self, alive: Option<&[bool]>, index: CellIndex) {
+        self.n = index.n;
+        self.h = index.h;
+        let cells = self.n * self.n * self.n;
         let kept = |i: usize| alive.is_none_or(|a| a[i]);
         // Counting sort with the counts shifted by two, so that the prefix sum
         // leaves start[c + 1] at the beginning of cell c, the fill advances it to
@@ -76,10 +110,6 @@ impl CellGrid {
 
     pub fn cell_count(&self) -> usize {
         self.n * self.n * self.n
-    }
-
-    fn coords_in(n: usize, x: &Vec3, inv_h: f64) -> [usize; 3] {
-        [0, 1, 2].map(|k| ((x[k] * inv_h) as usize).min(n - 1))
     }
 
     fn flat_of(n: usize, c: [usize; 3]) -> usize {
