@@ -30,8 +30,8 @@ impl CellIndex {
     /// unsigned conversion costs half as much again on x86-64.)
     fn of(&self, x: &Vec3) -> u32 {
         let top = self.n as i32 - 1;
-        let c = [0, 1, 2].map(|k| ((x[k] * self.inv_h) as i32).clamp(0, top) as usize);
-        CellGrid::flat_of(self.n, c) as u32
+        let c = |v: f64| ((v * self.inv_h) as i32).clamp(0, top) as usize;
+        CellGrid::flat_of(self.n, [c(x.x), c(x.y), c(x.z)]) as u32
     }
 }
 
@@ -198,30 +198,44 @@ impl CellGrid {
         });
         let own = row * n;
         let start = |c: usize| self.start[c] as usize;
+        // The ranges of one cell's particles, gathered first so that `f` has
+        // one call site (and is inlined): slot 0 is the particle's own row,
+        // which starts after it; the rest are shared by the cell's particles.
+        let mut ranges = [(0, 0, Vec3::zeros()); 10];
         for z in 0..n {
-            for a in start(own + z)..start(own + z + 1) {
-                // Own row: the rest of this cell, then cell z + 1.
-                if z + 1 < n {
-                    f(a, a + 1..start(own + z + 2), Vec3::zeros());
+            let cell = start(own + z)..start(own + z + 1);
+            if cell.is_empty() {
+                continue;
+            }
+            let mut len = 1;
+            let mut push = |r: std::ops::Range<usize>, shift: Vec3| {
+                ranges[len] = (r.start, r.end, shift);
+                len += 1;
+            };
+            // Own row: the rest of this cell, then cell z + 1 (across the face
+            // when z is the last cell).
+            let own_end = if z + 1 < n {
+                start(own + z + 2)
+            } else {
+                push(start(own)..start(own + 1), Vec3::new(0.0, 0.0, edge));
+                cell.end
+            };
+            for &(base, sx, sy) in &rows {
+                let shift = Vec3::new(sx, sy, 0.0);
+                if z == 0 {
+                    push(start(base + n - 1)..start(base + n), Vec3::new(sx, sy, -edge));
+                    push(start(base)..start(base + 2), shift);
+                } else if z == n - 1 {
+                    push(start(base + n - 2)..start(base + n), shift);
+                    push(start(base)..start(base + 1), Vec3::new(sx, sy, edge));
                 } else {
-                    f(a, a + 1..start(own + z + 1), Vec3::zeros());
-                    f(a, start(own)..start(own + 1), Vec3::new(0.0, 0.0, edge));
+                    push(start(base + z - 1)..start(base + z + 2), shift);
                 }
-                for &(base, sx, sy) in &rows {
-                    let shift = Vec3::new(sx, sy, 0.0);
-                    if z == 0 {
-                        f(
-                            a,
-                            start(base + n - 1)..start(base + n),
-                            Vec3::new(sx, sy, -edge),
-                        );
-                        f(a, start(base)..start(base + 2), shift);
-                    } else if z == n - 1 {
-                        f(a, start(base + n - 2)..start(base + n), shift);
-                        f(a, start(base)..start(base + 1), Vec3::new(sx, sy, edge));
-                    } else {
-                        f(a, start(base + z - 1)..start(base + z + 2), shift);
-                    }
+            }
+            for a in cell {
+                ranges[0] = (a + 1, own_end, Vec3::zeros());
+                for &(from, to, shift) in &ranges[..len] {
+                    f(a, from..to, shift);
                 }
             }
         }
