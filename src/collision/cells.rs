@@ -223,7 +223,10 @@ impl CellGrid {
             for &(base, sx, sy) in &rows {
                 let shift = Vec3::new(sx, sy, 0.0);
                 if z == 0 {
-                    push(start(base + n - 1)..start(base + n), Vec3::new(sx, sy, -edge));
+                    push(
+                        start(base + n - 1)..start(base + n),
+                        Vec3::new(sx, sy, -edge),
+                    );
                     push(start(base)..start(base + 2), shift);
                 } else if z == n - 1 {
                     push(start(base + n - 2)..start(base + n), shift);

@@ -6,6 +6,7 @@
 use crate::lineage::{Fate, Merge};
 use crate::run::RunResult;
 use crate::simulation::{CollisionEvent, Outcome};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::fs;
@@ -216,12 +217,12 @@ fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
     write_csv(&dir.join("timeseries.csv"), &r.samples)?;
     write_csv(&dir.join("size_distribution.csv"), size_rows(r))?;
     if r.case.output.write_events {
-        write_csv(
-            &dir.join("events.csv"),
-            r.sim.events.iter().map(EventRow::from),
-        )?;
+        let events = &r.sim.events;
+        write_csv_parallel(&dir.join("events.csv"), events.len(), |k| {
+            EventRow::from(&events[k])
+        })?;
     }
-    write_csv(&dir.join("particles.csv"), particle_rows(r))?;
+    write_particles(&dir.join("particles.csv"), r)?;
     write_csv(&dir.join("lineage.csv"), lineage_rows(r))?;
     write_paraview(dir, r)?;
     Ok(())
@@ -247,6 +248,44 @@ fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
     text.push('\n');
     fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Rows formatted in parallel before a block is written: memory stays bounded.
+const CSV_BLOCK: usize = 1 << 16;
+/// Rows per parallel task.
+const CSV_PIECE: usize = 4096;
+
+/// Writes rows `0..count` (row k is `row(k)`) as `write_csv` would, with the
+/// text formatted in parallel pieces and written in order: the same bytes,
+/// for the files that have a row per particle or per collision.
+fn write_csv_parallel<T: Serialize>(
+    path: &Path,
+    count: usize,
+    row: impl Fn(usize) -> T + Sync,
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+    let file = fs::File::create(path).map_err(|e| err(&e))?;
+    let mut out = std::io::BufWriter::new(file);
+    for block in (0..count).step_by(CSV_BLOCK) {
+        let end = (block + CSV_BLOCK).min(count);
+        let starts: Vec<usize> = (block..end).step_by(CSV_PIECE).collect();
+        let pieces: Vec<Result<Vec<u8>, String>> = starts
+            .par_iter()
+            .map(|&from| {
+                let mut w = csv::WriterBuilder::new()
+                    .has_headers(from == 0)
+                    .from_writer(Vec::new());
+                for k in from..(from + CSV_PIECE).min(end) {
+                    w.serialize(row(k)).map_err(|e| err(&e))?;
+                }
+                w.into_inner().map_err(|e| err(&e))
+            })
+            .collect();
+        for piece in pieces {
+            out.write_all(&piece?).map_err(|e| err(&e))?;
+        }
+    }
+    out.flush().map_err(|e| err(&e))
 }
 
 /// Writes `rows` as they come: a row is never held longer than its line, so
@@ -360,14 +399,17 @@ struct ParticleRow {
     vz_m_s: Option<f64>,
 }
 
-fn particle_rows(r: &RunResult) -> impl Iterator<Item = ParticleRow> + '_ {
+/// `particles.csv`: every initial particle, by id.
+fn write_particles(path: &Path, r: &RunResult) -> Result<(), String> {
     let p = &r.sim.particles;
     // Storage slot of each survivor's id (u32::MAX: absorbed).
     let mut at = vec![u32::MAX; r.lineage.histories.len()];
     for (k, &id) in p.id.iter().enumerate() {
         at[id as usize] = k as u32;
     }
-    r.lineage.histories.iter().map(move |h| {
+    let histories = &r.lineage.histories;
+    write_csv_parallel(path, histories.len(), |n| {
+        let h = &histories[n];
         let slot = at[h.id as usize];
         let k = (slot != u32::MAX).then_some(slot as usize);
         let x = k.map(|k| p.pos[k]);
