@@ -9,7 +9,7 @@
 //!
 //! Run with `cargo bench --bench scaling`; options after `--`: `--runs N`
 //! (runs per median, default 5), `--threads N`, `--big` (also N = 1e7, which
-//! needs some 7 GB), `--sweep`. Benchmarks, not tests: nothing here asserts.
+//! needs about 3 GB), `--sweep`. Benchmarks, not tests: nothing here asserts.
 
 use std::path::Path;
 use std::process::Command;
@@ -203,7 +203,7 @@ fn main() {
             verdict(cost / cost5 <= 1.25)
         );
     } else {
-        println!("N = 1e7: not run (pass --big; needs some 7 GB of memory)");
+        println!("N = 1e7: not run (pass --big; needs about 3 GB of memory)");
     }
 
     if sweep {

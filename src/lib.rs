@@ -27,7 +27,9 @@
 //! first, each resolved as a merge or a friction collision, re-testing the
 //! particles whose paths changed (or, in `stochastic` detection, pairs of
 //! cell partners drawn by probability); end positions; removal of absorbed
-//! particles and, every few steps, a re-sort of storage into cell order.
+//! particles and a re-sort of storage into the cell order of the new
+//! positions, so that the next step's pair search finds each cell's
+//! particles side by side in memory.
 
 pub mod collision;
 pub mod events;

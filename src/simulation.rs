@@ -511,7 +511,11 @@ impl Simulation {
     fn stage_compact(&mut self) {
         let n = match self.grid.cells_per_edge() {
             0 => cells_for_count(self.n_alive),
-            n => n,
+            // Stochastic detection keeps the grid of its collision cells.
+            n if matches!(self.settings.detection, DetectionMode::Stochastic { .. }) => n,
+            n => self
+                .search
+                .cells_for_next_step(n, self.n_alive, self.settings.bx.edge),
         };
         self.sort_storage(n, self.n_alive < self.particles.len());
     }

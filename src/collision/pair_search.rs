@@ -55,6 +55,20 @@ pub fn cells_for_count(n: usize) -> usize {
     ((CELLS_PER_PARTICLE * n as f64).cbrt().floor() as usize).max(1)
 }
 
+/// Cells per edge for a contact reach of `needed` m among `count` particles:
+/// `current` while large enough and within a factor 1.25 of the preferred
+/// count, else the preferred count.
+fn choose_cells(current: usize, needed: f64, count: usize, edge: f64) -> usize {
+    let largest = (edge / needed).floor() as usize;
+    let preferred = largest.min(cells_for_count(count)).max(1);
+    let near_preferred = 4 * preferred <= 5 * current && 4 * current <= 5 * preferred;
+    if current <= largest && near_preferred {
+        current
+    } else {
+        preferred
+    }
+}
+
 impl PairSearch {
     /// Cells at least as large as the largest contact distance plus the
     /// largest relative displacement in the step, so no pair that can touch
@@ -82,14 +96,21 @@ impl PairSearch {
                 largest_extent: self.ext_max,
             });
         }
-        let largest = (edge / needed).floor() as usize;
-        let preferred = largest.min(cells_for_count(diameter.len())).max(1);
-        let near_preferred = 4 * preferred <= 5 * current && 4 * current <= 5 * preferred;
-        Ok(if current <= largest && near_preferred {
-            current
-        } else {
-            preferred
-        })
+        Ok(choose_cells(current, needed, diameter.len(), edge))
+    }
+
+    /// The cells per edge to sort storage by at the end of this step, for
+    /// `count` survivors: `current`, unless this step's reach (with 2 % to
+    /// spare for the next step's) no longer fits its cells. A grid that
+    /// becomes too fine is then replaced here, where a re-sort moves the
+    /// particles only, rather than at the next step's cell stage, where it
+    /// would also move their paths. Before any trajectory step, `current`.
+    pub fn cells_for_next_step(&self, current: usize, count: usize, edge: f64) -> usize {
+        let needed = (self.d_max + 2.0 * self.ext_max) * 1.02;
+        if current == 0 || needed == 0.0 || 2.0 * needed >= edge {
+            return current;
+        }
+        choose_cells(current, needed, count, edge)
     }
 
     /// Every pair in neighbouring cells, tested over the whole step, in
