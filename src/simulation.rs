@@ -547,3 +547,51 @@ impl Simulation {
             .prune(&p.pos, &p.diameter, &self.settings.bx);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::input::config::Case;
+    use crate::particles::Particles;
+    use crate::run::resolve;
+
+    /// The pair search reads each cell's particles as a contiguous run of
+    /// storage: after every step, storage must be in the cell order of the
+    /// grid the next step starts from, and that grid must hold the positions.
+    #[test]
+    fn storage_is_in_cell_order_after_every_step() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper/baseline.toml");
+        for detection in ["trajectory", "stochastic"] {
+            let o = [
+                "particles.count=8000".to_string(),
+                format!("collision.detection={detection}"),
+                "collision.hamaker_j=2e-18".to_string(),
+            ];
+            let case = Case::load(&path, &o).unwrap();
+            let settings = resolve(&case).unwrap().settings;
+            let p = Particles::place(8000, 5e-6, &settings.bx, 3).unwrap();
+            let mut sim = super::Simulation::new(settings, p);
+            sim.sort_into_cells();
+            for _ in 0..30 {
+                sim.advance().unwrap();
+                let g = &sim.grid;
+                assert!(sim.grid_fresh);
+                assert_eq!(g.order().len(), sim.particles.len());
+                assert!(g.order().iter().enumerate().all(|(k, &i)| i as usize == k));
+                let (n, h) = (g.cells_per_edge(), g.cell_edge());
+                let mut last = 0;
+                for (k, x) in sim.particles.pos.iter().enumerate() {
+                    let c = g.coords_of(k);
+                    for d in 0..3 {
+                        let cell = ((x[d] * (1.0 / h)) as usize).min(n - 1);
+                        assert_eq!(c[d], cell, "{detection}");
+                    }
+                    let flat = (c[0] * n + c[1]) * n + c[2];
+                    assert!(flat >= last, "{detection}: slot {k} out of cell order");
+                    last = flat;
+                }
+            }
+            assert!(sim.counts.agglomerations > 0, "{detection}");
+        }
+    }
+}
