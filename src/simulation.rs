@@ -103,6 +103,18 @@ impl std::fmt::Display for SimulationError {
 
 impl std::error::Error for SimulationError {}
 
+/// What a sort of storage into cell order moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Sort {
+    /// The particles (between steps).
+    Particles,
+    /// The particles, leaving out those absorbed in the step (its end).
+    DroppingAbsorbed,
+    /// The particles and the step's paths, relaxation times and extents
+    /// (before the pair search, when the grid changes).
+    MidStep,
+}
+
 /// Guard against inelastic collapse (endless contacts in one step).
 const MAX_EVENTS_PER_PARTICLE_STEP: usize = 50;
 
@@ -244,7 +256,7 @@ impl Simulation {
         sim.p12_max = state.p12_max;
         sim.encounters = Encounters::from_id_pairs(&state.encounters, &sim.particles.id);
         if state.grid_cells_per_edge > 0 {
-            sim.sort_storage(state.grid_cells_per_edge, false);
+            sim.sort_storage(state.grid_cells_per_edge, Sort::Particles);
         }
         Ok(sim)
     }
@@ -361,20 +373,7 @@ impl Simulation {
         // in storage order; otherwise (the first step, a restart, a change of
         // cell size) storage is sorted into the order of a new grid here.
         if !(self.grid_fresh && self.grid.cells_per_edge() == n) {
-            self.grid.build(&self.particles.pos, n, edge);
-            let grid = &self.grid;
-            self.encounters.remap(|s| grid.new_slot(s));
-            let order = self.grid.order();
-            self.particles.permute(order, &mut self.sort_scratch);
-            gather(&mut self.tau, order, &mut self.sort_scratch.scalars);
-            gather(
-                self.search.extents_mut(),
-                order,
-                &mut self.sort_scratch.scalars,
-            );
-            permute_in_place(&mut self.paths, order);
-            self.grid.adopt_order();
-            self.grid_fresh = true;
+            self.sort_storage(n, Sort::MidStep);
         }
         Ok(())
     }
@@ -517,28 +516,40 @@ impl Simulation {
                 .search
                 .cells_for_next_step(n, self.n_alive, self.settings.bx.edge),
         };
-        self.sort_storage(n, self.n_alive < self.particles.len());
+        let sort = if self.n_alive < self.particles.len() {
+            Sort::DroppingAbsorbed
+        } else {
+            Sort::Particles
+        };
+        self.sort_storage(n, sort);
     }
 
     /// Sorts storage into the cell order of the grid the first step will
     /// most likely use, so that it starts with particles near in space near
     /// in memory (placement leaves them in random order).
     pub fn sort_into_cells(&mut self) {
-        self.sort_storage(cells_for_count(self.particles.len()), false);
+        self.sort_storage(cells_for_count(self.particles.len()), Sort::Particles);
     }
 
     /// Builds the grid of `n` cells an edge on the current positions and
-    /// stores the particles in its order, leaving out the absorbed ones
-    /// when `drop_dead`; encounters follow their particles, and end for
-    /// pairs now apart.
-    fn sort_storage(&mut self, n: usize, drop_dead: bool) {
-        let alive = drop_dead.then_some(&self.alive[..]);
+    /// stores the particles in its order (as `sort` says, leaving out the
+    /// absorbed ones, or also moving the step's paths, relaxation times and
+    /// extents); encounters follow their particles, and end for pairs now
+    /// apart.
+    fn sort_storage(&mut self, n: usize, sort: Sort) {
+        let alive = (sort == Sort::DroppingAbsorbed).then_some(&self.alive[..]);
         self.grid
             .build_alive(&self.particles.pos, alive, n, self.settings.bx.edge);
         let grid = &self.grid;
         self.encounters.remap(|s| grid.new_slot(s));
-        self.particles
-            .permute(self.grid.order(), &mut self.sort_scratch);
+        let order = self.grid.order();
+        self.particles.permute(order, &mut self.sort_scratch);
+        if sort == Sort::MidStep {
+            let scratch = &mut self.sort_scratch.scalars;
+            gather(&mut self.tau, order, scratch);
+            gather(self.search.extents_mut(), order, scratch);
+            permute_in_place(&mut self.paths, order);
+        }
         self.grid.adopt_order();
         self.grid_fresh = true;
         // Pairs in an encounter that are now apart may collide again.
