@@ -258,16 +258,20 @@ impl CellGrid {
         let (x0, nx) = span(centre[0]);
         let (y0, ny) = span(centre[1]);
         let (z0, nz) = span(centre[2]);
+        // Cells along a row are contiguous in the cell-ordered list: the z
+        // span of a row is one run of slots, or two where it wraps.
+        let (z1, z2) = ((z0 + nz).min(n), (z0 + nz).saturating_sub(n));
         for dx in 0..nx {
             let x = (x0 + dx) % n;
             for dy in 0..ny {
                 let y = (y0 + dy) % n;
                 let row = (x * n + y) * n;
-                for dz in 0..nz {
-                    let z = (z0 + dz) % n;
-                    for &j in self.cell(row + z) {
-                        f(j);
-                    }
+                let start = |z: usize| self.start[row + z] as usize;
+                for &j in &self.items[start(z0)..start(z1)] {
+                    f(j);
+                }
+                for &j in &self.items[start(0)..start(z2)] {
+                    f(j);
                 }
             }
         }
