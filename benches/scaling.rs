@@ -2,7 +2,7 @@
 //! (whole-process runs of the release binary, events written):
 //! - the paper's baseline at N = 1e5, 100 steps: median wall of 5 runs;
 //! - N = 1e6 at the baseline volume fraction (box scaled up), 100 steps;
-//! - N = 1e7 at that volume fraction, 10 steps, once: peak RSS per particle
+//! - N = 1e7 at that volume fraction, 10 steps, median of 3: peak RSS per particle
 //!   and stepping cost per particle-step against the N = 1e5 figure;
 //! - the correlated model against langevin at N = 1e5;
 //! - the paper sweep with its replicates (only with `--sweep`: it takes minutes).
@@ -192,16 +192,19 @@ fn main() {
     );
 
     if big {
-        let m = run_case(10_000_000, 10, threads, &[], &out);
-        let cost = m.stepping / (1e7 * 10.0);
-        let gib = m.peak_rss / (1u64 << 30) as f64;
+        // Three runs at most: one takes half a minute, and a single one
+        // varies by a fifth on a shared machine.
+        let big_runs = runs.min(3);
+        let (wall7, _, step7, rss7) =
+            medians(big_runs, || run_case(10_000_000, 10, threads, &[], &out));
+        let cost = step7 / (1e7 * 10.0);
+        let gib = rss7 / (1u64 << 30) as f64;
         println!(
-            "N = 1e7, box {:.4e} m, 10 steps (one run): {:.1} s wall, peak RSS {gib:.2} GiB = {:.0} bytes \
+            "N = 1e7, box {:.4e} m, 10 steps (median of {big_runs}): {wall7:.1} s wall, peak RSS {gib:.2} GiB = {:.0} bytes \
              per particle (target <= 3 GiB: {}), stepping {:.1} ns per particle-step = {:.2}x the 1e5 \
              figure (target <= 1.25x: {})",
             BASE_EDGE * 100f64.cbrt(),
-            m.wall,
-            m.peak_rss / 1e7,
+            rss7 / 1e7,
             verdict(gib <= 3.0),
             cost * 1e9,
             cost / cost5,
