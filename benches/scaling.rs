@@ -34,6 +34,8 @@ struct Measure {
     peak_rss: f64,
     /// Sum of the step's stage wall times from summary.json, s.
     stepping: f64,
+    /// Each stage's wall time from summary.json, s, in its order there.
+    stages: Vec<(String, f64)>,
 }
 
 /// Runs `sootpath` with `args`, waiting with wait4 for its own resource use
@@ -59,6 +61,7 @@ fn measure(args: &[String]) -> Measure {
         cpu: secs(ru.ru_utime) + secs(ru.ru_stime),
         peak_rss: ru.ru_maxrss as f64 * 1024.0,
         stepping: 0.0,
+        stages: Vec::new(),
     }
 }
 
@@ -94,12 +97,13 @@ fn run_case(n: u64, steps: u64, threads: usize, extra: &[&str], out: &Path) -> M
         &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
     )
     .expect("summary.json parses");
-    m.stepping = summary["run"]["stage_wall_time_s"]
+    m.stages = summary["run"]["stage_wall_time_s"]
         .as_object()
         .expect("stage times")
-        .values()
-        .filter_map(|v| v.as_f64())
-        .sum();
+        .iter()
+        .filter_map(|(k, v)| Some((k.clone(), v.as_f64()?)))
+        .collect();
+    m.stepping = m.stages.iter().map(|(_, t)| t).sum();
     m
 }
 
@@ -113,15 +117,36 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// Median wall, CPU and stepping time of `runs` runs.
-fn medians(runs: usize, f: impl Fn() -> Measure) -> (f64, f64, f64, f64) {
+/// Median wall, CPU, stepping and stage times of some runs, and the
+/// largest peak RSS.
+struct Medians {
+    wall: f64,
+    cpu: f64,
+    stepping: f64,
+    peak_rss: f64,
+    stages: Vec<(String, f64)>,
+}
+
+fn medians(runs: usize, f: impl Fn() -> Measure) -> Medians {
     let ms: Vec<Measure> = (0..runs).map(|_| f()).collect();
-    (
-        median(ms.iter().map(|m| m.wall).collect()),
-        median(ms.iter().map(|m| m.cpu).collect()),
-        median(ms.iter().map(|m| m.stepping).collect()),
-        ms.iter().map(|m| m.peak_rss).fold(0.0, f64::max),
-    )
+    let stages = ms[0]
+        .stages
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _))| {
+            (
+                name.clone(),
+                median(ms.iter().map(|m| m.stages[k].1).collect()),
+            )
+        })
+        .collect();
+    Medians {
+        wall: median(ms.iter().map(|m| m.wall).collect()),
+        cpu: median(ms.iter().map(|m| m.cpu).collect()),
+        stepping: median(ms.iter().map(|m| m.stepping).collect()),
+        peak_rss: ms.iter().map(|m| m.peak_rss).fold(0.0, f64::max),
+        stages,
+    }
 }
 
 fn load_average() -> String {
@@ -158,30 +183,43 @@ fn main() {
     );
     println!("load average at start: {}", load_average());
 
-    let (wall, cpu, step5, _) = medians(runs, || run_case(100_000, 100, threads, &[], &out));
-    let cost5 = step5 / (1e5 * 100.0);
+    let base = medians(runs, || run_case(100_000, 100, threads, &[], &out));
+    let (wall, cpu) = (base.wall, base.cpu);
+    let cost5 = base.stepping / (1e5 * 100.0);
     println!(
         "N = 1e5 baseline, 100 steps: {wall:.3} s wall (target <= 0.30 s: {}), {cpu:.3} s CPU, \
          stepping {:.1} ns per particle-step (wall)",
         verdict(wall <= 0.30),
         cost5 * 1e9
     );
+    let split: Vec<String> = base
+        .stages
+        .iter()
+        .map(|(name, t)| format!("{name} {:.1}", t / (1e5 * 100.0) * 1e9))
+        .collect();
+    println!(
+        "  stages, ns of wall per particle-step: {}",
+        split.join(", ")
+    );
 
-    let (lwall, _, lstep, _) = medians(runs, || {
+    let l = medians(runs, || {
         run_case(100_000, 100, threads, &["motion.model=langevin"], &out)
     });
-    let (cwall, _, cstep, _) = medians(runs, || {
+    let c = medians(runs, || {
         run_case(100_000, 100, threads, &["motion.model=correlated"], &out)
     });
     println!(
-        "correlated vs langevin, N = 1e5, 100 steps: {cwall:.3} s vs {lwall:.3} s wall, ratio {:.2} \
+        "correlated vs langevin, N = 1e5, 100 steps: {:.3} s vs {:.3} s wall, ratio {:.2} \
          (stepping {:.2}) (target <= 1.6: {})",
-        cwall / lwall,
-        cstep / lstep,
-        verdict(cwall / lwall <= 1.6)
+        c.wall,
+        l.wall,
+        c.wall / l.wall,
+        c.stepping / l.stepping,
+        verdict(c.wall / l.wall <= 1.6)
     );
 
-    let (wall6, cpu6, step6, _) = medians(runs, || run_case(1_000_000, 100, threads, &[], &out));
+    let m6 = medians(runs, || run_case(1_000_000, 100, threads, &[], &out));
+    let (wall6, cpu6, step6) = (m6.wall, m6.cpu, m6.stepping);
     println!(
         "N = 1e6, box {:.4e} m, 100 steps: {wall6:.3} s wall (target <= 3.5 s: {}), {cpu6:.3} s CPU, \
          stepping {:.1} ns per particle-step, {:.2}x the 1e5 figure",
@@ -195,8 +233,8 @@ fn main() {
         // Three runs at most: one takes half a minute, and a single one
         // varies by a fifth on a shared machine.
         let big_runs = runs.min(3);
-        let (wall7, _, step7, rss7) =
-            medians(big_runs, || run_case(10_000_000, 10, threads, &[], &out));
+        let m7 = medians(big_runs, || run_case(10_000_000, 10, threads, &[], &out));
+        let (wall7, step7, rss7) = (m7.wall, m7.stepping, m7.peak_rss);
         let cost = step7 / (1e7 * 10.0);
         let gib = rss7 / (1u64 << 30) as f64;
         println!(
