@@ -124,13 +124,16 @@ impl CellGrid {
     /// After the particles have been stored in cell order (slot k now holds
     /// the particle that was `order()[k]`), renumbers the grid to match.
     pub fn adopt_order(&mut self) {
-        self.spare.clear();
-        self.spare
-            .extend(self.items.iter().map(|&i| self.cell_of[i as usize]));
+        let cell_of = &self.cell_of;
+        self.items
+            .par_iter()
+            .map(|&i| cell_of[i as usize])
+            .collect_into_vec(&mut self.spare);
         std::mem::swap(&mut self.cell_of, &mut self.spare);
-        for (k, i) in self.items.iter_mut().enumerate() {
-            *i = k as u32;
-        }
+        self.items
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, i)| *i = k as u32);
     }
 
     /// Between `build` and `adopt_order`: where particle `i` now lies in the
