@@ -6,7 +6,7 @@
 //! numbered merge.
 
 use crate::lineage::Fate;
-use crate::study::plot::{colour, register_font, Axis, FONT};
+use crate::study::plot::{colour, register_font, Axis, TickedAxis, FONT};
 use crate::study::story::{Story, Trajectories};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -95,6 +95,42 @@ fn axis_name(a: usize) -> &'static str {
     ["x", "y", "z"][a]
 }
 
+/// A chart on `area` in the frame both panels of the picture share: the
+/// caption, each axis with its description, labelled ticks and a light grid.
+fn framed_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    (xa, x_desc): (&Axis, &str),
+    (ya, y_desc): (&Axis, &str),
+    size: &PictureSize,
+) -> Result<ChartContext<'a, DB, Cartesian2d<TickedAxis, TickedAxis>>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let px = |p: f64| pt(size.dpi, p);
+    let font = (FONT, px(10.0)).into_font();
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, px(11.0)).into_font())
+        .margin(px(8.0) as u32)
+        .x_label_area_size(px(34.0) as u32)
+        .y_label_area_size(px(52.0) as u32)
+        .build_cartesian_2d(xa.coord(), ya.coord())?;
+    let xf = |v: &f64| xa.label(*v);
+    let yf = |v: &f64| ya.label(*v);
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(font.clone())
+        .axis_desc_style(font)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    Ok(chart)
+}
+
 fn draw_trajectories<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     story: &Story,
@@ -125,34 +161,15 @@ where
     xa = widen(&xa, per_px * plot_w);
     ya = widen(&ya, per_px * plot_h);
     let (plot_area, legend_area) = area.split_horizontally(w - legend_w as u32);
-    let font = (FONT, px(10.0)).into_font();
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(
-            format!(
-                "trajectories of particle {} and its partners ({}-{} plane)",
-                story.history.id,
-                axis_name(a),
-                axis_name(b)
-            ),
-            (FONT, px(11.0)).into_font(),
-        )
-        .margin(px(8.0) as u32)
-        .x_label_area_size(px(34.0) as u32)
-        .y_label_area_size(px(52.0) as u32)
-        .build_cartesian_2d(xa.coord(), ya.coord())?;
-    let xf = |v: &f64| xa.label(*v);
-    let yf = |v: &f64| ya.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc(format!("{} (μm, unwrapped)", axis_name(a)))
-        .y_desc(format!("{} (μm, unwrapped)", axis_name(b)))
-        .label_style(font.clone())
-        .axis_desc_style(font.clone())
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
+    let caption = format!(
+        "trajectories of particle {} and its partners ({}-{} plane)",
+        story.history.id,
+        axis_name(a),
+        axis_name(b)
+    );
+    let x_desc = format!("{} (μm, unwrapped)", axis_name(a));
+    let y_desc = format!("{} (μm, unwrapped)", axis_name(b));
+    let mut chart = framed_chart(&plot_area, &caption, (&xa, &x_desc), (&ya, &y_desc), size)?;
     let line_w = px(1.0).round().max(1.0) as u32;
     let r = px(2.5).round().max(2.0) as i32;
     let tracked = story.history.id;
@@ -303,29 +320,14 @@ where
     path.push((end, d));
     let xa = Axis::fit([0.0, story.end_time_s].into_iter(), false, true);
     let ya = Axis::fit(path.iter().map(|p| p.1), false, false);
-    let font = (FONT, px(10.0)).into_font();
-    let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!("diameter of particle {} against time", h.id),
-            (FONT, px(11.0)).into_font(),
-        )
-        .margin(px(8.0) as u32)
-        .x_label_area_size(px(34.0) as u32)
-        .y_label_area_size(px(52.0) as u32)
-        .build_cartesian_2d(xa.coord(), ya.coord())?;
-    let xf = |v: &f64| xa.label(*v);
-    let yf = |v: &f64| ya.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc("time t (s)")
-        .y_desc("diameter d (μm)")
-        .label_style(font.clone())
-        .axis_desc_style(font.clone())
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
+    let caption = format!("diameter of particle {} against time", h.id);
+    let mut chart = framed_chart(
+        area,
+        &caption,
+        (&xa, "time t (s)"),
+        (&ya, "diameter d (μm)"),
+        size,
+    )?;
     let line_w = px(1.0).round().max(1.0) as u32;
     let r = px(2.5).round().max(2.0) as i32;
     chart.draw_series(std::iter::once(PathElement::new(
