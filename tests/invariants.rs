@@ -10,9 +10,7 @@ use std::collections::HashMap;
 fn volume_bookkeeping_fates_and_lineage() {
     let case = common::merging_case(&[]);
     let r = common::run_case(&case, 2);
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    sootpath::output::run_dir::write_run(&out, &r, false).unwrap();
+    let (_dir, out) = common::written(&r);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let p = &summary["particles"];

@@ -10,9 +10,7 @@ use sootpath::study::story_plot::{draw_story, merge_marks, projection, PictureSi
 fn the_story_picture_marks_and_numbers_every_merge() {
     let case = common::merging_case(&[]);
     let r = common::run_case(&case, 2);
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    sootpath::output::run_dir::write_run(&out, &r, false).unwrap();
+    let (dir, out) = common::written(&r);
     let run = story::load_run_dir(&out).unwrap();
     let s = story::story(&run, None).unwrap();
     let t = story::trace(&run, &s, 2).unwrap();

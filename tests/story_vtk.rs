@@ -11,9 +11,7 @@ use vtkio::model::{Attribute, DataSet, Piece, VertexNumbers};
 fn story_matches_events_and_trajectories_reproduce() {
     let case = common::merging_case(&[]);
     let r = common::run_case(&case, 2);
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    sootpath::output::run_dir::write_run(&out, &r, false).unwrap();
+    let (dir, out) = common::written(&r);
 
     let run = story::load_run_dir(&out).unwrap();
     let s = story::story(&run, None).unwrap();
@@ -136,9 +134,7 @@ fn paraview_snapshots_round_trip() {
     let case = common::merging_case(&["output.vtk_interval_s=1e-4", "run.end_time_s=2e-4"]);
     let r = common::run_case(&case, 2);
     assert_eq!(r.particle_snapshots.len(), 3);
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    sootpath::output::run_dir::write_run(&out, &r, false).unwrap();
+    let (_dir, out) = common::written(&r);
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet ").count(), 3);
     for snap in &r.particle_snapshots {

@@ -45,6 +45,15 @@ pub fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
 
 /// A small baseline-derived case with many agglomerations: 9 um particles and
 /// a Hamaker constant that lifts v_cr to most approach speeds.
+/// `r` written as a run directory `run` in a new temporary directory (kept
+/// while the returned guard lives).
+pub fn written(r: &RunResult) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    sootpath::output::run_dir::write_run(&out, r, false).unwrap();
+    (dir, out)
+}
+
 pub fn merging_case(extra: &[&str]) -> Case {
     let mut o = vec![
         "particles.count=10000",
