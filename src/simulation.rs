@@ -162,9 +162,9 @@ pub struct Simulation {
     pub(crate) sum_d: f64,
     pub(crate) n_alive: usize,
     /// The cell list of this step, shared by detection and the storage sort.
+    /// Between steps storage is in its order and it holds the current
+    /// positions; it has no cells (0 an edge) before the first sort.
     pub(crate) grid: CellGrid,
-    /// The grid was built on the current positions and storage is in its order.
-    grid_fresh: bool,
     // Each stage's own scratch, reused every step.
     pub(crate) search: PairSearch,
     pub(crate) queue: ContactQueue,
@@ -213,7 +213,6 @@ impl Simulation {
             paths: Vec::with_capacity(n),
             alive: Vec::with_capacity(n),
             grid: CellGrid::default(),
-            grid_fresh: false,
             search: PairSearch::default(),
             queue: ContactQueue::default(),
             encounters: Encounters::default(),
@@ -234,11 +233,7 @@ impl Simulation {
             sum_d: self.sum_d,
             encounters: self.encounters.id_pairs(&self.particles.id),
             fluid: self.fluid.state(),
-            grid_cells_per_edge: if self.grid_fresh {
-                self.grid.cells_per_edge()
-            } else {
-                0
-            },
+            grid_cells_per_edge: self.grid.cells_per_edge(),
         }
     }
 
@@ -267,7 +262,6 @@ impl Simulation {
         self.paths = Vec::new();
         self.alive = Vec::new();
         self.grid = CellGrid::default();
-        self.grid_fresh = false;
         self.search = PairSearch::default();
         self.queue = ContactQueue::default();
         self.stochastic = StochasticCells::default();
@@ -353,11 +347,7 @@ impl Simulation {
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
         let p = &self.particles;
         let edge = self.settings.bx.edge;
-        let current = if self.grid_fresh {
-            self.grid.cells_per_edge()
-        } else {
-            0
-        };
+        let current = self.grid.cells_per_edge();
         let n = self
             .search
             .cells_per_edge(&p.diameter, edge, current)
@@ -372,7 +362,7 @@ impl Simulation {
         // The grid sorted at the end of the last step holds these very positions,
         // in storage order; otherwise (the first step, a restart, a change of
         // cell size) storage is sorted into the order of a new grid here.
-        if !(self.grid_fresh && self.grid.cells_per_edge() == n) {
+        if current != n {
             self.sort_storage(n, Sort::MidStep);
         }
         Ok(())
@@ -551,7 +541,6 @@ impl Simulation {
             permute_in_place(&mut self.paths, order);
         }
         self.grid.adopt_order();
-        self.grid_fresh = true;
         // Pairs in an encounter that are now apart may collide again.
         let p = &self.particles;
         self.encounters
@@ -586,7 +575,7 @@ mod tests {
             for _ in 0..30 {
                 sim.advance().unwrap();
                 let g = &sim.grid;
-                assert!(sim.grid_fresh);
+                assert!(g.cells_per_edge() > 0);
                 assert_eq!(g.order().len(), sim.particles.len());
                 assert!(g.order().iter().enumerate().all(|(k, &i)| i as usize == k));
                 let (n, h) = (g.cells_per_edge(), g.cell_edge());
