@@ -169,16 +169,19 @@ impl CellGrid {
         self.n * self.n
     }
 
-    /// For each particle (slot `a`) in row `row`, calls `f(a, slots, shift)` for
-    /// contiguous ranges of slots that together hold every particle of its half
-    /// stencil (the 13 forward neighbour cells, and the later particles of its
-    /// own cell), with the image shift to add to their positions. Cells along a
-    /// row are contiguous in the cell-ordered list, so each range covers up to
-    /// three cells at once. Needs at least 3 cells per edge.
+    /// For each particle (slot `a`) in row `row`, calls `f(a, ranges)` with
+    /// contiguous ranges of slots `from..to` that together hold every
+    /// particle of its half stencil (the 13 forward neighbour cells, and the
+    /// later particles of its own cell), each with the image shift to add to
+    /// their positions. Cells along a row are contiguous in the cell-ordered
+    /// list, so each range covers up to three cells at once. The ranges are
+    /// found per particle, not per cell: with several cells per particle most
+    /// cells are empty, and a branch on each would cost more than the few
+    /// loads. Needs at least 3 cells per edge.
     pub fn for_each_half_stencil_in_row(
         &self,
         row: usize,
-        mut f: impl FnMut(usize, std::ops::Range<usize>, Vec3),
+        mut f: impl FnMut(usize, &[(usize, usize, Vec3)]),
     ) {
         debug_assert!(self.n >= 3);
         let n = self.n;
@@ -201,49 +204,39 @@ impl CellGrid {
         });
         let own = row * n;
         let start = |c: usize| self.start[c] as usize;
-        // The ranges of one cell's particles, gathered first so that `f` has
-        // one call site (and is inlined): slot 0 is the particle's own row,
-        // which starts after it; the rest are shared by the cell's particles.
         let mut ranges = [(0, 0, Vec3::zeros()); 10];
-        for z in 0..n {
-            let cell = start(own + z)..start(own + z + 1);
-            if cell.is_empty() {
-                continue;
-            }
-            let mut len = 1;
-            let mut push = |r: std::ops::Range<usize>, shift: Vec3| {
-                ranges[len] = (r.start, r.end, shift);
+        for a in start(own)..start(own + n) {
+            let z = self.cell_of[a] as usize - own;
+            let mut len = 0;
+            let mut push = |from: usize, to: usize, shift: Vec3| {
+                ranges[len] = (from, to, shift);
                 len += 1;
             };
             // Own row: the rest of this cell, then cell z + 1 (across the face
             // when z is the last cell).
-            let own_end = if z + 1 < n {
-                start(own + z + 2)
+            if z + 1 < n {
+                push(a + 1, start(own + z + 2), Vec3::zeros());
             } else {
-                push(start(own)..start(own + 1), Vec3::new(0.0, 0.0, edge));
-                cell.end
-            };
+                push(a + 1, start(own + n), Vec3::zeros());
+                push(start(own), start(own + 1), Vec3::new(0.0, 0.0, edge));
+            }
             for &(base, sx, sy) in &rows {
                 let shift = Vec3::new(sx, sy, 0.0);
                 if z == 0 {
                     push(
-                        start(base + n - 1)..start(base + n),
+                        start(base + n - 1),
+                        start(base + n),
                         Vec3::new(sx, sy, -edge),
                     );
-                    push(start(base)..start(base + 2), shift);
+                    push(start(base), start(base + 2), shift);
                 } else if z == n - 1 {
-                    push(start(base + n - 2)..start(base + n), shift);
-                    push(start(base)..start(base + 1), Vec3::new(sx, sy, edge));
+                    push(start(base + n - 2), start(base + n), shift);
+                    push(start(base), start(base + 1), Vec3::new(sx, sy, edge));
                 } else {
-                    push(start(base + z - 1)..start(base + z + 2), shift);
+                    push(start(base + z - 1), start(base + z + 2), shift);
                 }
             }
-            for a in cell {
-                ranges[0] = (a + 1, own_end, Vec3::zeros());
-                for &(from, to, shift) in &ranges[..len] {
-                    f(a, from..to, shift);
-                }
-            }
+            f(a, &ranges[..len]);
         }
     }
 
@@ -362,15 +355,20 @@ mod tests {
             .collect();
         let mut g = CellGrid::default();
         g.build(&pts, n, 1.0);
+        // Storage in cell order, as the stencil needs.
+        let pts: Vec<Vec3> = g.order().iter().map(|&i| pts[i as usize]).collect();
+        g.adopt_order();
         let mut found = std::collections::HashMap::new();
         for row in 0..g.row_count() {
-            g.for_each_half_stencil_in_row(row, |a, slots, shift| {
-                for b in slots {
-                    let (i, j) = (g.items[a], g.items[b]);
-                    // The shifted position is the minimum image (cells are 0.25 wide).
-                    let r = pts[j as usize] + shift - pts[i as usize];
-                    assert!(r.iter().all(|c| c.abs() < 0.5 + 1e-12), "{r:?}");
-                    *found.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+            g.for_each_half_stencil_in_row(row, |a, ranges| {
+                for &(from, to, shift) in ranges {
+                    for b in from..to {
+                        let (i, j) = (g.items[a], g.items[b]);
+                        // The shifted position is the minimum image (cells are 0.25 wide).
+                        let r = pts[j as usize] + shift - pts[i as usize];
+                        assert!(r.iter().all(|c| c.abs() < 0.5 + 1e-12), "{r:?}");
+                        *found.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+                    }
                 }
             });
         }

@@ -9,6 +9,7 @@ use crate::collision::detection::swept_contact;
 use crate::fluid::path::Path;
 use crate::periodic::{PeriodicBox, Vec3};
 use rayon::prelude::*;
+use wide::{f32x4, CmpLe};
 
 /// Work is split into this many chunks for the parallel stages, independent
 /// of the thread count, so results never depend on it.
@@ -25,12 +26,74 @@ pub struct ReachTooLong {
     pub largest_extent: f64,
 }
 
+/// Slots tested at once by the broad phase: a range of slots from the cell
+/// list holds 0-2 particles most of the time, and testing a fixed number of
+/// them without a branch per slot costs less than the mispredicted loop exits.
+const LANES: usize = 4;
+
+/// What the broad phase reads of each particle: its start-of-step position
+/// and reach (radius + largest distance from the start over the step), in
+/// single precision, one array per coordinate so that LANES slots are tested
+/// by one vector instruction each. The arrays have LANES slots of padding so
+/// that a full-width read from any slot stays in bounds.
+#[derive(Debug, Default)]
+struct Reaches {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    reach: Vec<f32>,
+}
+
+impl Reaches {
+    /// Fills the arrays for positions `pos` in a box of edge `edge`. Each
+    /// reach is enlarged by 1e-5 of itself and 1e-6 of the edge, which
+    /// exceeds the single-precision round-off of a coordinate difference
+    /// (a few 1e-7 of the edge) and of the squared distance: the test then
+    /// passes every pair the double-precision one would, and rejects only
+    /// pairs that cannot touch. The exact test decides the rest.
+    fn fill(&mut self, pos: &[Vec3], diameter: &[f64], extent: &[f64], edge: f64) {
+        let n = pos.len();
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.reach] {
+            v.resize(n + LANES, 0.0);
+        }
+        let margin = 1e-6 * edge;
+        self.x[..n]
+            .par_iter_mut()
+            .zip(self.y[..n].par_iter_mut())
+            .zip(
+                self.z[..n]
+                    .par_iter_mut()
+                    .zip(self.reach[..n].par_iter_mut()),
+            )
+            .zip(
+                pos.par_iter()
+                    .zip(diameter.par_iter().zip(extent.par_iter())),
+            )
+            .for_each(|(((x, y), (z, reach)), (p, (&d, &e)))| {
+                (*x, *y, *z) = (p.x as f32, p.y as f32, p.z as f32);
+                *reach = ((0.5 * d + e) * (1.0 + 1e-5) + margin) as f32;
+            });
+    }
+
+    /// Bit k is set when slot `from + k` (below `to`) lies within its reach
+    /// plus `reach` of `x`: one vector test of LANES slots.
+    #[inline(always)]
+    fn hits(&self, from: usize, to: usize, x: [f32; 3], reach: f32) -> u32 {
+        let lanes = |v: &[f32]| f32x4::new(v[from..from + LANES].try_into().unwrap());
+        let dx = lanes(&self.x) - f32x4::splat(x[0]);
+        let dy = lanes(&self.y) - f32x4::splat(x[1]);
+        let dz = lanes(&self.z) - f32x4::splat(x[2]);
+        let s = lanes(&self.reach) + f32x4::splat(reach);
+        let inside = (dx * dx + dy * dy + dz * dz).cmp_le(s * s);
+        let valid = (1u32 << (to - from).min(LANES)) - 1;
+        inside.move_mask() as u32 & valid
+    }
+}
+
 /// The pair search's scratch, reused every step.
 #[derive(Debug)]
 pub struct PairSearch {
-    /// Start-of-step position and reach (radius + |step displacement|) of
-    /// each particle, m: all the inner loop of the search reads.
-    near: Vec<(Vec3, f64)>,
+    reaches: Reaches,
     chunk_candidates: Vec<Vec<Candidate>>,
     /// Largest distance of each path from its start-of-step position, m.
     extent: Vec<f64>,
@@ -41,7 +104,7 @@ pub struct PairSearch {
 impl Default for PairSearch {
     fn default() -> Self {
         PairSearch {
-            near: Vec::new(),
+            reaches: Reaches::default(),
             chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
             extent: Vec::new(),
             d_max: 0.0,
@@ -136,11 +199,8 @@ impl PairSearch {
             .iter()
             .enumerate()
             .all(|(k, &i)| i as usize == k));
-        pos.par_iter()
-            .zip(diameter.par_iter().zip(self.extent.par_iter()))
-            .map(|(&x, (&d, &e))| (x, 0.5 * d + e))
-            .collect_into_vec(&mut self.near);
-        let near = &self.near;
+        self.reaches.fill(pos, diameter, &self.extent, bx.edge);
+        let reaches = &self.reaches;
         // Slots a and b, b's position seen from a's cell: r from a to b.
         let test = |a: usize, b: usize, r: Vec3, out: &mut Vec<Candidate>| {
             let w = paths[b].disp - paths[a].disp;
@@ -180,15 +240,25 @@ impl PairSearch {
                     return;
                 }
                 for row in (k * chunk)..((k + 1) * chunk).min(rows) {
-                    grid.for_each_half_stencil_in_row(row, |a, slots, shift| {
-                        let (xa, ra) = near[a];
-                        let xa = xa - shift;
-                        let first = slots.start;
-                        for (k, &(xb, rb)) in near[slots].iter().enumerate() {
-                            let r = xb - xa;
-                            let reach = ra + rb;
-                            if r.norm_squared() <= reach * reach {
-                                test(a, first + k, r, out);
+                    grid.for_each_half_stencil_in_row(row, |a, ranges| {
+                        let xa = [reaches.x[a], reaches.y[a], reaches.z[a]];
+                        let ra = reaches.reach[a];
+                        for &(from, to, shift) in ranges {
+                            let s = shift.map(|c| c as f32);
+                            let x = [xa[0] - s.x, xa[1] - s.y, xa[2] - s.z];
+                            // At least one pass, so that an empty range costs no branch.
+                            let mut base = from;
+                            loop {
+                                let mut hits = reaches.hits(base, to, x, ra);
+                                while hits != 0 {
+                                    let b = base + hits.trailing_zeros() as usize;
+                                    hits &= hits - 1;
+                                    test(a, b, pos[b] - (pos[a] - shift), out);
+                                }
+                                base += LANES;
+                                if base >= to {
+                                    break;
+                                }
                             }
                         }
                     });
@@ -208,7 +278,6 @@ impl PairSearch {
     /// Particle `k` has a new path (and possibly a new diameter `d`).
     pub fn path_changed(&mut self, k: usize, path: &Path, d: f64) {
         self.extent[k] = path.extent();
-        self.near[k].1 = 0.5 * d + self.extent[k];
         self.ext_max = self.ext_max.max(self.extent[k]);
         self.d_max = self.d_max.max(d);
     }
@@ -237,13 +306,11 @@ impl PairSearch {
         // The reach of a (radius + extent), with a margin for round-off: the
         // test against it only rejects pairs that cannot touch.
         let reach_a = (0.5 * diameter[a] + ext_a) * (1.0 + 1e-12);
-        let near = &self.near;
         grid.for_each_near(grid.coords_of(a), layers, |j| {
             let j = j as usize;
-            // Each path stays within its extent of its start-of-step position;
-            // `near` is one read for both the position and the reach.
-            let (xj, reach_j) = near[j];
-            let home = bx.min_image(&pos[a], &xj);
+            // Each path stays within its extent of its start-of-step position.
+            let reach_j = 0.5 * diameter[j] + self.extent[j];
+            let home = bx.min_image(&pos[a], &pos[j]);
             let far = reach_a + reach_j * (1.0 + 1e-12);
             if home.norm_squared() > far * far || j == a || !alive[j] {
                 return;
@@ -256,5 +323,51 @@ impl PairSearch {
                 queue.push(t + s * (dt - t), a, j);
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn single_precision_test_keeps_every_pair_within_reach() {
+        // Pairs whose distance is their reach sum to the last bits, anywhere
+        // in boxes of several sizes, across the periodic faces too: the
+        // single-precision test must pass every one the exact test passes.
+        let mut rng = crate::rng::stream(3, crate::rng::Purpose::Placement, 0, 0);
+        for edge in [1e-4, 1e-3, 1e-2] {
+            let n = 2000;
+            let mut pos = Vec::new();
+            let mut diameter = Vec::new();
+            let mut extent = Vec::new();
+            let mut shifts = Vec::new();
+            for _ in 0..n / 2 {
+                let d1 = rng.gen_range(1e-7..1e-5) * edge / 1e-3;
+                let d2 = rng.gen_range(1e-7..1e-5) * edge / 1e-3;
+                let (e1, e2) = (rng.gen_range(0.0..d1), rng.gen_range(0.0..d2));
+                let sum = 0.5 * (d1 + d2) + e1 + e2;
+                let a = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * edge;
+                let dir = Vec3::new(rng.gen(), rng.gen(), rng.gen()).normalize();
+                let b = a + dir * sum * (1.0 - 1e-12);
+                // b wrapped into the box, and the image shift that undoes it.
+                let wrapped = b.map(|c| c.rem_euclid(edge));
+                pos.extend([a, wrapped]);
+                diameter.extend([d1, d2]);
+                extent.extend([e1, e2]);
+                shifts.push(wrapped - b);
+            }
+            let mut r = Reaches::default();
+            r.fill(&pos, &diameter, &extent, edge);
+            for (k, shift) in shifts.iter().enumerate() {
+                let (a, b) = (2 * k, 2 * k + 1);
+                let s = shift.map(|c| c as f32);
+                let x = [r.x[a] + s.x, r.y[a] + s.y, r.z[a] + s.z];
+                assert_eq!(r.hits(b, b + 1, x, r.reach[a]), 1, "edge {edge}, pair {k}");
+            }
+            // Lanes past `to` never count.
+            assert_eq!(r.hits(0, 0, [0.0; 3], f32::MAX), 0);
+        }
     }
 }
