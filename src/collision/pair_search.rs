@@ -31,47 +31,34 @@ pub struct ReachTooLong {
 /// them without a branch per slot costs less than the mispredicted loop exits.
 const LANES: usize = 4;
 
-/// What the broad phase reads of each particle: its start-of-step position
-/// and reach (radius + largest distance from the start over the step), in
-/// single precision, one array per coordinate so that LANES slots are tested
-/// by one vector instruction each. The arrays have LANES slots of padding so
-/// that a full-width read from any slot stays in bounds.
+/// What the broad phase and the re-test read of each particle: its
+/// start-of-step position and reach (radius + largest distance from the
+/// start over the step) in single precision, as one 16-byte entry, so that
+/// LANES neighbouring slots are one 64-byte read and one vector test. The
+/// array has LANES slots of padding so that a full-width read from any slot
+/// stays in bounds.
 #[derive(Debug, Default)]
 struct Reaches {
-    x: Vec<f32>,
-    y: Vec<f32>,
-    z: Vec<f32>,
-    reach: Vec<f32>,
+    near: Vec<[f32; 4]>,
+    /// 1e-6 of the box edge, m.
+    margin: f64,
 }
 
 impl Reaches {
-    /// Fills the arrays for positions `pos` in a box of edge `edge`. Each
-    /// reach is enlarged by 1e-5 of itself and 1e-6 of the edge, which
-    /// exceeds the single-precision round-off of a coordinate difference
-    /// (a few 1e-7 of the edge) and of the squared distance: the test then
-    /// passes every pair the double-precision one would, and rejects only
-    /// pairs that cannot touch. The exact test decides the rest.
+    /// Fills the entries for positions `pos` in a box of edge `edge`.
     fn fill(&mut self, pos: &[Vec3], diameter: &[f64], extent: &[f64], edge: f64) {
+        self.margin = 1e-6 * edge;
         let n = pos.len();
-        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.reach] {
-            v.resize(n + LANES, 0.0);
-        }
-        let margin = 1e-6 * edge;
-        self.x[..n]
+        self.near.resize(n + LANES, [0.0; 4]);
+        let margin = self.margin;
+        self.near[..n]
             .par_iter_mut()
-            .zip(self.y[..n].par_iter_mut())
-            .zip(
-                self.z[..n]
-                    .par_iter_mut()
-                    .zip(self.reach[..n].par_iter_mut()),
-            )
             .zip(
                 pos.par_iter()
                     .zip(diameter.par_iter().zip(extent.par_iter())),
             )
-            .for_each(|(((x, y), (z, reach)), (p, (&d, &e)))| {
-                (*x, *y, *z) = (p.x as f32, p.y as f32, p.z as f32);
-                *reach = ((0.5 * d + e) * (1.0 + 1e-5) + margin) as f32;
+            .for_each(|(q, (p, (&d, &e)))| {
+                *q = [p.x as f32, p.y as f32, p.z as f32, reach(d, e, margin)];
             });
     }
 
@@ -79,15 +66,46 @@ impl Reaches {
     /// plus `reach` of `x`: one vector test of LANES slots.
     #[inline(always)]
     fn hits(&self, from: usize, to: usize, x: [f32; 3], reach: f32) -> u32 {
-        let lanes = |v: &[f32]| f32x4::new(v[from..from + LANES].try_into().unwrap());
-        let dx = lanes(&self.x) - f32x4::splat(x[0]);
-        let dy = lanes(&self.y) - f32x4::splat(x[1]);
-        let dz = lanes(&self.z) - f32x4::splat(x[2]);
-        let s = lanes(&self.reach) + f32x4::splat(reach);
+        let lanes: &[[f32; 4]; LANES] = self.near[from..from + LANES].try_into().unwrap();
+        let [bx, by, bz, br] = f32x4::transpose(lanes.map(f32x4::new));
+        let dx = bx - f32x4::splat(x[0]);
+        let dy = by - f32x4::splat(x[1]);
+        let dz = bz - f32x4::splat(x[2]);
+        let s = br + f32x4::splat(reach);
         let inside = (dx * dx + dy * dy + dz * dz).cmp_le(s * s);
         let valid = (1u32 << (to - from).min(LANES)) - 1;
         inside.move_mask() as u32 & valid
     }
+
+    /// Whether slots `a` and `b` lie within their reaches of each other, the
+    /// nearest images across the periodic faces of a box of edge `edge`.
+    #[inline(always)]
+    fn near_pair(&self, a: usize, b: usize, edge: f32) -> bool {
+        let (p, q) = (self.near[a], self.near[b]);
+        let half = 0.5 * edge;
+        let d = |k: usize| {
+            let d = q[k] - p[k];
+            if d > half {
+                d - edge
+            } else if d < -half {
+                d + edge
+            } else {
+                d
+            }
+        };
+        let (dx, dy, dz, s) = (d(0), d(1), d(2), p[3] + q[3]);
+        dx * dx + dy * dy + dz * dz <= s * s
+    }
+}
+
+/// The reach of a particle of diameter `d` whose path stays within `e` of
+/// its start, enlarged by 1e-5 of itself and by `margin`, 1e-6 of the box
+/// edge. That exceeds the single-precision round-off of a coordinate
+/// difference (a few 1e-7 of the edge) and of the squared distance: the tests
+/// on `Reaches` then pass every pair the double-precision ones would, and
+/// reject only pairs that cannot touch. The exact test decides the rest.
+fn reach(d: f64, e: f64, margin: f64) -> f32 {
+    ((0.5 * d + e) * (1.0 + 1e-5) + margin) as f32
 }
 
 /// The pair search's scratch, reused every step.
@@ -241,8 +259,8 @@ impl PairSearch {
                 }
                 for row in (k * chunk)..((k + 1) * chunk).min(rows) {
                     grid.for_each_half_stencil_in_row(row, |a, ranges| {
-                        let xa = [reaches.x[a], reaches.y[a], reaches.z[a]];
-                        let ra = reaches.reach[a];
+                        let [xa0, xa1, xa2, ra] = reaches.near[a];
+                        let xa = [xa0, xa1, xa2];
                         for &(from, to, shift) in ranges {
                             let s = shift.map(|c| c as f32);
                             let x = [xa[0] - s.x, xa[1] - s.y, xa[2] - s.z];
@@ -278,6 +296,7 @@ impl PairSearch {
     /// Particle `k` has a new path (and possibly a new diameter `d`).
     pub fn path_changed(&mut self, k: usize, path: &Path, d: f64) {
         self.extent[k] = path.extent();
+        self.reaches.near[k][3] = reach(d, self.extent[k], self.reaches.margin);
         self.ext_max = self.ext_max.max(self.extent[k]);
         self.d_max = self.d_max.max(d);
     }
@@ -303,18 +322,15 @@ impl PairSearch {
         let reach = ext_a + self.ext_max + 0.5 * (diameter[a] + self.d_max);
         let layers = (reach / grid.cell_edge()).ceil() as usize;
         let (oa, wa) = (pa.offset_at(t, dt), pa.remaining_from(t, dt));
-        // The reach of a (radius + extent), with a margin for round-off: the
-        // test against it only rejects pairs that cannot touch.
-        let reach_a = (0.5 * diameter[a] + ext_a) * (1.0 + 1e-12);
+        let reaches = &self.reaches;
+        let edge = bx.edge as f32;
         grid.for_each_near(grid.coords_of(a), layers, |j| {
             let j = j as usize;
             // Each path stays within its extent of its start-of-step position.
-            let reach_j = 0.5 * diameter[j] + self.extent[j];
-            let home = bx.min_image(&pos[a], &pos[j]);
-            let far = reach_a + reach_j * (1.0 + 1e-12);
-            if home.norm_squared() > far * far || j == a || !alive[j] {
+            if !reaches.near_pair(a, j, edge) || j == a || !alive[j] {
                 return;
             }
+            let home = bx.min_image(&pos[a], &pos[j]);
             let contact = 0.5 * (diameter[a] + diameter[j]);
             let q = paths[j];
             let r = home + q.offset_at(t, dt) - oa;
@@ -363,8 +379,10 @@ mod tests {
             for (k, shift) in shifts.iter().enumerate() {
                 let (a, b) = (2 * k, 2 * k + 1);
                 let s = shift.map(|c| c as f32);
-                let x = [r.x[a] + s.x, r.y[a] + s.y, r.z[a] + s.z];
-                assert_eq!(r.hits(b, b + 1, x, r.reach[a]), 1, "edge {edge}, pair {k}");
+                let [x, y, z, reach] = r.near[a];
+                let x = [x + s.x, y + s.y, z + s.z];
+                assert_eq!(r.hits(b, b + 1, x, reach), 1, "edge {edge}, pair {k}");
+                assert!(r.near_pair(a, b, edge as f32), "edge {edge}, pair {k}");
             }
             // Lanes past `to` never count.
             assert_eq!(r.hits(0, 0, [0.0; 3], f32::MAX), 0);
