@@ -365,7 +365,8 @@ mod tests {
                 let (e1, e2) = (rng.gen_range(0.0..d1), rng.gen_range(0.0..d2));
                 let sum = 0.5 * (d1 + d2) + e1 + e2;
                 let a = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * edge;
-                let dir = Vec3::new(rng.gen(), rng.gen(), rng.gen()).normalize();
+                let mut unit = || rng.gen_range(-1.0..1.0);
+                let dir = Vec3::new(unit(), unit(), unit()).normalize();
                 let b = a + dir * sum * (1.0 - 1e-12);
                 // b wrapped into the box, and the image shift that undoes it.
                 let wrapped = b.map(|c| c.rem_euclid(edge));
