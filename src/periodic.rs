@@ -46,15 +46,25 @@ impl PeriodicBox {
     /// The minimum-image vector from `a` to `b`, both inside the box.
     pub fn min_image(&self, a: &Vec3, b: &Vec3) -> Vec3 {
         let (l, half) = (self.edge, 0.5 * self.edge);
-        (b - a).map(|c| {
-            if c > half {
-                c - l
-            } else if c < -half {
-                c + l
-            } else {
-                c
-            }
-        })
+        (b - a).map(|c| nearest_image(c, l, half))
+    }
+}
+
+/// The image nearest zero of one component `c` of a separation between two
+/// points inside a periodic box of edge `l` (`half` = l / 2), in whatever
+/// precision the caller works in.
+#[inline(always)]
+pub fn nearest_image<T>(c: T, l: T, half: T) -> T
+where
+    T: Copy + PartialOrd + std::ops::Neg<Output = T> + std::ops::Add<Output = T>,
+    T: std::ops::Sub<Output = T>,
+{
+    if c > half {
+        c - l
+    } else if c < -half {
+        c + l
+    } else {
+        c
     }
 }
 

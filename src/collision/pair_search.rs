@@ -7,7 +7,7 @@ use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::detection::swept_contact;
 use crate::fluid::path::Path;
-use crate::periodic::{PeriodicBox, Vec3};
+use crate::periodic::{nearest_image, PeriodicBox, Vec3};
 use rayon::prelude::*;
 use wide::{f32x4, CmpLe};
 
@@ -83,16 +83,7 @@ impl Reaches {
     fn near_pair(&self, a: usize, b: usize, edge: f32) -> bool {
         let (p, q) = (self.near[a], self.near[b]);
         let half = 0.5 * edge;
-        let d = |k: usize| {
-            let d = q[k] - p[k];
-            if d > half {
-                d - edge
-            } else if d < -half {
-                d + edge
-            } else {
-                d
-            }
-        };
+        let d = |k: usize| nearest_image(q[k] - p[k], edge, half);
         let (dx, dy, dz, s) = (d(0), d(1), d(2), p[3] + q[3]);
         dx * dx + dy * dy + dz * dz <= s * s
     }
