@@ -15,20 +15,11 @@
 # Needs only python3's standard library.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-update=""
-if [[ ${1:-} == --update ]]; then update=1; shift; fi
-if [[ $# -gt 1 || ${1:-} == -* ]]; then
-  echo "usage: $0 [--update] [OUT_DIR]" >&2
-  exit 2
-fi
-out=${1:-out/model-choice}
-threads=${THREADS:-$(nproc)}
+source validation/study.sh
+study_start out/model-choice "$@"
 ra=${REPLICATES_A:-2}
 rb=${REPLICATES_B:-10}
 rc=${REPLICATES_C:-2}
-cargo build --release --quiet
-bin=target/release/sootpath
-if [[ -n "${CARGO_TARGET_DIR:-}" ]]; then bin=$CARGO_TARGET_DIR/release/sootpath; fi
 # Extra --set options for every sweep (e.g. a tiny check: EXTRA="--set particles.count=2000").
 read -r -a extra <<< "${EXTRA:-}"
 common=(--threads "$threads" --quiet --set output.write_events=false "${extra[@]}")

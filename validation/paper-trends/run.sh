@@ -10,17 +10,8 @@
 # Resumes: finished runs in OUT_DIR are kept (delete OUT_DIR to start over).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-update=""
-if [[ ${1:-} == --update ]]; then update=1; shift; fi
-if [[ $# -gt 1 || ${1:-} == -* ]]; then
-  echo "usage: $0 [--update] [OUT_DIR]" >&2
-  exit 2
-fi
-out=${1:-out/paper-trends}
-threads=${THREADS:-$(nproc)}
-cargo build --release --quiet
-bin=target/release/sootpath
-if [[ -n "${CARGO_TARGET_DIR:-}" ]]; then bin=$CARGO_TARGET_DIR/release/sootpath; fi
+source validation/study.sh
+study_start out/paper-trends "$@"
 start=$(date +%s)
 # events.csv is not needed here and, with Table 1's turbulence, runs to tens of MB a run.
 common=(--threads "$threads" --quiet --set output.write_events=false)
