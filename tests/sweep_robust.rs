@@ -22,6 +22,15 @@ fn write(dir: &Path, file: &str, body: &str) -> PathBuf {
     path
 }
 
+/// The sweep file `s.toml` in `dir`: SMALL, then `extra`, one case of 300
+/// particles; and the sweep it loads.
+fn one_case_sweep(dir: &Path, extra: &str) -> (PathBuf, Sweep) {
+    let body = format!("{SMALL}\n{extra}[vary]\n\"particles.count\" = [300]\n");
+    let path = write(dir, "s.toml", &body);
+    let s = Sweep::load(&path, &[]).unwrap();
+    (path, s)
+}
+
 fn quiet(threads: usize) -> SweepControl<'static> {
     let mut c = SweepControl::new(threads);
     c.quiet = true;
@@ -239,12 +248,7 @@ fn the_manifest_records_inputs_and_resume_refuses_changed_cases() {
 #[test]
 fn index_and_collect_are_checked_before_the_disk_is_touched() {
     let dir = tempfile::tempdir().unwrap();
-    let path = write(
-        dir.path(),
-        "s.toml",
-        &format!("{SMALL}\n[vary]\n\"particles.count\" = [300]\n"),
-    );
-    let s = Sweep::load(&path, &[]).unwrap();
+    let (path, s) = one_case_sweep(dir.path(), "");
     let out = dir.path().join("out");
     let mut c = quiet(1);
     c.only = Some(5);
@@ -307,12 +311,7 @@ fn stale_temporary_directories_of_dead_processes_are_removed() {
     // A sweep's runs are written by the run-directory writer, which clears
     // temporaries of dead processes of this host from runs/ as it writes.
     let dir = tempfile::tempdir().unwrap();
-    let path = write(
-        dir.path(),
-        "s.toml",
-        &format!("{SMALL}\n[vary]\n\"particles.count\" = [300]\n"),
-    );
-    let s = Sweep::load(&path, &[]).unwrap();
+    let (_, s) = one_case_sweep(dir.path(), "");
     let out = dir.path().join("out");
     let runs = out.join("runs");
     std::fs::create_dir_all(&runs).unwrap();
@@ -382,12 +381,7 @@ fn at_most_the_stated_number_of_jobs_run_at_once() {
 #[test]
 fn an_interrupted_sweep_keeps_every_finished_case() {
     let dir = tempfile::tempdir().unwrap();
-    let path = write(
-        dir.path(),
-        "s.toml",
-        &format!("{SMALL}\nreplicates = 2\n[vary]\n\"particles.count\" = [300]\n"),
-    );
-    let s = Sweep::load(&path, &[]).unwrap();
+    let (_, s) = one_case_sweep(dir.path(), "replicates = 2\n");
     let out = dir.path().join("out");
     let flag = AtomicBool::new(false);
     // Ctrl-C as the first case finishes.
