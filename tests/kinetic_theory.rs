@@ -22,9 +22,6 @@ fn check(mode: &str, phi: f64) {
         ],
     );
     let r = common::run_case(&case, 2);
-    let c = r.sim.counts;
-    assert_eq!(c.agglomerations, 0);
-    assert_eq!(c.collisions, c.friction_collisions);
     let n = n_particles / edge.powi(3);
     let g0 = if mode == "trajectory" {
         contact_g0(phi)
@@ -32,12 +29,10 @@ fn check(mode: &str, phi: f64) {
         1.0
     };
     let theory = collision_rate(n, d, 0.1, g0);
-    let measured = c.collisions as f64 / (edge.powi(3) * r.sim.time);
-    let tol = 3.0 / (c.collisions as f64).sqrt();
-    let ratio = measured / theory;
+    let (ratio, tol) = common::rate_ratio(&r, edge, theory);
     eprintln!(
         "{mode} phi {phi}: {} collisions, measured/theory {ratio:.4} (tolerance {tol:.4})",
-        c.collisions
+        r.sim.counts.collisions
     );
     assert!(
         (ratio - 1.0).abs() <= tol,

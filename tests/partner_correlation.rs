@@ -31,13 +31,9 @@ fn sommerfeld_rate_is_kinetic_times_root_one_minus_r() {
     );
     let run = common::run_case(&case, 2);
     let c = run.sim.counts;
-    assert_eq!(c.agglomerations, 0);
-    assert_eq!(c.collisions, c.friction_collisions);
     let n = n_particles / edge.powi(3);
     let expected = collision_rate(n, d, sigma, 1.0) * (1.0 - r).sqrt();
-    let measured = c.collisions as f64 / (edge.powi(3) * run.sim.time);
-    let tol = 3.0 / (c.collisions as f64).sqrt();
-    let ratio = measured / expected;
+    let (ratio, tol) = common::rate_ratio(&run, edge, expected);
     eprintln!(
         "R {r:.4}: {} collisions, measured/(kinetic (1-R)^1/2) {ratio:.4} (tolerance {tol:.4})",
         c.collisions

@@ -47,6 +47,17 @@ pub fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
 /// a Hamaker constant that lifts v_cr to most approach speeds.
 /// `r` written as a run directory `run` in a new temporary directory (kept
 /// while the returned guard lives).
+/// For an elastic run without merges in a cubic box of edge `edge` (m):
+/// its collision rate (per m^3 and s) over `expected`, and the tolerance of
+/// that ratio, three Poisson standard deviations of the count.
+pub fn rate_ratio(r: &RunResult, edge: f64, expected: f64) -> (f64, f64) {
+    let c = r.sim.counts;
+    assert_eq!(c.agglomerations, 0);
+    assert_eq!(c.collisions, c.friction_collisions);
+    let measured = c.collisions as f64 / (edge.powi(3) * r.sim.time);
+    (measured / expected, 3.0 / (c.collisions as f64).sqrt())
+}
+
 pub fn written(r: &RunResult) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
