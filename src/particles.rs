@@ -205,6 +205,11 @@ impl Particles {
     }
 }
 
+/// Particles per parallel task of a pass over storage: each task runs a plain
+/// loop, which costs less per particle than rayon's zipped per-item
+/// iterators (the end-positions stage took half the time this way).
+pub const PASS_CHUNK: usize = 1024;
+
 /// Reused storage for `Particles::permute` and `gather`, one array per field type.
 #[derive(Debug, Default)]
 pub struct PermuteScratch {
@@ -215,11 +220,21 @@ pub struct PermuteScratch {
 
 /// `v` rearranged so that slot k holds what was at `order[k]`, through
 /// `scratch` (which is left holding the old contents).
-pub fn gather<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
-    order
-        .par_iter()
-        .map(|&i| v[i as usize])
-        .collect_into_vec(scratch);
+pub fn gather<T: Copy + Send + Sync + Default>(
+    v: &mut Vec<T>,
+    order: &[u32],
+    scratch: &mut Vec<T>,
+) {
+    scratch.resize(order.len(), T::default());
+    let from = &v[..];
+    scratch
+        .par_chunks_mut(PASS_CHUNK)
+        .zip(order.par_chunks(PASS_CHUNK))
+        .for_each(|(out, order)| {
+            for (o, &i) in out.iter_mut().zip(order) {
+                *o = from[i as usize];
+            }
+        });
     std::mem::swap(v, scratch);
 }
 

@@ -19,7 +19,9 @@ impl PeriodicBox {
         self.edge.powi(3)
     }
 
-    /// Wraps a position into [0, edge) on every axis.
+    /// Wraps a position into [0, edge) on every axis. (Inlined: as a call it
+    /// was a third of the end-positions stage.)
+    #[inline]
     pub fn wrap(&self, x: Vec3) -> Vec3 {
         let l = self.edge;
         x.map(|c| {

@@ -15,7 +15,7 @@ use crate::collision::pair_search::{cells_for_count, PairSearch};
 use crate::collision::stochastic_cells::StochasticCells;
 use crate::fluid::path::Path;
 use crate::fluid::{FluidModel, ParticleView};
-use crate::particles::{gather, permute_in_place, Particles, PermuteScratch};
+use crate::particles::{gather, permute_in_place, Particles, PermuteScratch, PASS_CHUNK};
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::drag::relaxation_time;
 use crate::physics::gas::Gas;
@@ -429,12 +429,17 @@ impl Simulation {
         let bx = self.settings.bx;
         let p = &mut self.particles;
         p.pos
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.us.par_iter().zip(self.paths.par_iter()))
-            .for_each(|((x, v), (&us, q))| {
-                *x = bx.wrap(*x + q.off0 + q.disp);
-                *v = q.end_velocity(*v, us);
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(p.vel.par_chunks_mut(PASS_CHUNK))
+            .zip(
+                p.us.par_chunks(PASS_CHUNK)
+                    .zip(self.paths.par_chunks(PASS_CHUNK)),
+            )
+            .for_each(|((x, v), (us, q))| {
+                for ((x, v), (&us, q)) in x.iter_mut().zip(v).zip(us.iter().zip(q)) {
+                    *x = bx.wrap(*x + q.off0 + q.disp);
+                    *v = q.end_velocity(*v, us);
+                }
             });
     }
 

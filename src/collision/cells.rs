@@ -2,6 +2,7 @@
 //! sort (no per-step allocation once grown), and neighbour-cell iteration that
 //! wraps across the periodic faces and never visits a cell twice (docs/model.md section 5).
 
+use crate::particles::PASS_CHUNK;
 use crate::periodic::Vec3;
 use rayon::prelude::*;
 
@@ -61,10 +62,15 @@ impl CellGrid {
     /// when `alive` is None): `order()` then lists the survivors only.
     pub fn build_alive(&mut self, positions: &[Vec3], alive: Option<&[bool]>, n: usize, edge: f64) {
         let index = CellIndex::new(n, edge);
-        positions
-            .par_iter()
-            .map(|x| index.of(x))
-            .collect_into_vec(&mut self.cell_of);
+        self.cell_of.resize(positions.len(), 0);
+        self.cell_of
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(positions.par_chunks(PASS_CHUNK))
+            .for_each(|(cells, xs)| {
+                for (c, x) in cells.iter_mut().zip(xs) {
+                    *c = index.of(x);
+                }
+            });
         self.sort(alive, index);
     }
 
@@ -124,16 +130,15 @@ impl CellGrid {
     /// After the particles have been stored in cell order (slot k now holds
     /// the particle that was `order()[k]`), renumbers the grid to match.
     pub fn adopt_order(&mut self) {
-        let cell_of = &self.cell_of;
+        crate::particles::gather(&mut self.cell_of, &self.items, &mut self.spare);
         self.items
-            .par_iter()
-            .map(|&i| cell_of[i as usize])
-            .collect_into_vec(&mut self.spare);
-        std::mem::swap(&mut self.cell_of, &mut self.spare);
-        self.items
-            .par_iter_mut()
+            .par_chunks_mut(PASS_CHUNK)
             .enumerate()
-            .for_each(|(k, i)| *i = k as u32);
+            .for_each(|(c, items)| {
+                for (k, i) in items.iter_mut().enumerate() {
+                    *i = (c * PASS_CHUNK + k) as u32;
+                }
+            });
     }
 
     /// Between `build` and `adopt_order`: where particle `i` now lies in the

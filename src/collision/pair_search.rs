@@ -7,6 +7,7 @@ use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::detection::swept_contact;
 use crate::fluid::path::Path;
+use crate::particles::PASS_CHUNK;
 use crate::periodic::{nearest_image, PeriodicBox, Vec3};
 use rayon::prelude::*;
 use wide::{f32x4, CmpLe};
@@ -52,13 +53,17 @@ impl Reaches {
         self.near.resize(n + LANES, [0.0; 4]);
         let margin = self.margin;
         self.near[..n]
-            .par_iter_mut()
+            .par_chunks_mut(PASS_CHUNK)
             .zip(
-                pos.par_iter()
-                    .zip(diameter.par_iter().zip(extent.par_iter())),
+                pos.par_chunks(PASS_CHUNK)
+                    .zip(diameter.par_chunks(PASS_CHUNK)),
             )
-            .for_each(|(q, (p, (&d, &e)))| {
-                *q = [p.x as f32, p.y as f32, p.z as f32, reach(d, e, margin)];
+            .zip(extent.par_chunks(PASS_CHUNK))
+            .for_each(|((near, (pos, diameter)), extent)| {
+                for ((q, p), (&d, &e)) in near.iter_mut().zip(pos).zip(diameter.iter().zip(extent))
+                {
+                    *q = [p.x as f32, p.y as f32, p.z as f32, reach(d, e, margin)];
+                }
             });
     }
 
@@ -157,9 +162,12 @@ impl PairSearch {
         current: usize,
     ) -> Result<usize, ReachTooLong> {
         (self.d_max, self.ext_max) = diameter
-            .par_iter()
-            .zip(self.extent.par_iter())
-            .map(|(&d, &e)| (d, e))
+            .par_chunks(PASS_CHUNK)
+            .zip(self.extent.par_chunks(PASS_CHUNK))
+            .map(|(d, e)| {
+                let d = d.iter().fold(0.0, |a: f64, &b| a.max(b));
+                (d, e.iter().fold(0.0, |a: f64, &b| a.max(b)))
+            })
             .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
         let needed = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9);
         if 2.0 * needed >= edge {
