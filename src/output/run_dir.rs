@@ -213,19 +213,27 @@ fn remove_stale_temps(parent: &Path) {
 }
 
 fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
-    write_json(&dir.join("summary.json"), &summary(r))?;
-    write_csv(&dir.join("timeseries.csv"), &r.samples)?;
-    write_csv(&dir.join("size_distribution.csv"), size_rows(r))?;
-    if r.case.output.write_events {
+    // The two large files are written side by side with the rest: each
+    // formats in parallel but writes its blocks from one thread.
+    let events = || {
+        if !r.case.output.write_events {
+            return Ok(());
+        }
         let events = &r.sim.events;
         write_csv_parallel(&dir.join("events.csv"), events.len(), |k| {
             EventRow::from(&events[k])
-        })?;
-    }
-    write_particles(&dir.join("particles.csv"), r)?;
-    write_csv(&dir.join("lineage.csv"), lineage_rows(r))?;
-    write_paraview(dir, r)?;
-    Ok(())
+        })
+    };
+    let rest = || {
+        write_json(&dir.join("summary.json"), &summary(r))?;
+        write_csv(&dir.join("timeseries.csv"), &r.samples)?;
+        write_csv(&dir.join("size_distribution.csv"), size_rows(r))?;
+        write_particles(&dir.join("particles.csv"), r)?;
+        write_csv(&dir.join("lineage.csv"), lineage_rows(r))?;
+        write_paraview(dir, r)
+    };
+    let (a, b) = rayon::join(events, rest);
+    a.and(b)
 }
 
 /// `vtk/particles_<step>.vtp` per snapshot and `particles.pvd` listing them.
