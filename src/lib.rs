@@ -11,8 +11,9 @@
 //! - [`collision`]: cells, pair search, contact queue, stochastic cells, and
 //!   the collision physics of one contact.
 //! - The step and its state, at the top of `src/`: [`particles`] (struct of
-//!   arrays with stable ids), [`periodic`] and [`rng`] (foundations used by
-//!   every folder), [`simulation`] (the step), [`outcomes`] (a contact's
+//!   arrays with stable ids), [`periodic`], [`rng`] and [`storage`]
+//!   (foundations used by every folder: the box, random streams, parallel
+//!   passes over storage), [`simulation`] (the step), [`outcomes`] (a contact's
 //!   outcome applied to the state), [`events`], [`lineage`], [`run`]
 //!   (resolve a case, run it, checkpoint and resume it), [`progress`].
 //! - [`input`]: the case file and the OpenFOAM export.
@@ -45,6 +46,7 @@ pub mod progress;
 pub mod rng;
 pub mod run;
 pub mod simulation;
+pub mod storage;
 pub mod study;
 
 /// The git commit this binary was built from (short hash, `-dirty` when the

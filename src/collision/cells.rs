@@ -2,8 +2,8 @@
 //! sort (no per-step allocation once grown), and neighbour-cell iteration that
 //! wraps across the periodic faces and never visits a cell twice (docs/model.md section 5).
 
-use crate::particles::PASS_CHUNK;
 use crate::periodic::Vec3;
+use crate::storage::PASS_CHUNK;
 use rayon::prelude::*;
 
 /// Which cell of a grid of `n` cells an edge a position (wrapped into the
@@ -130,7 +130,7 @@ impl CellGrid {
     /// After the particles have been stored in cell order (slot k now holds
     /// the particle that was `order()[k]`), renumbers the grid to match.
     pub fn adopt_order(&mut self) {
-        crate::particles::gather(&mut self.cell_of, &self.items, &mut self.spare);
+        crate::storage::gather(&mut self.cell_of, &self.items, &mut self.spare);
         self.items
             .par_chunks_mut(PASS_CHUNK)
             .enumerate()

@@ -7,8 +7,8 @@ use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::detection::swept_contact;
 use crate::fluid::path::Path;
-use crate::particles::PASS_CHUNK;
 use crate::periodic::{nearest_image, PeriodicBox, Vec3};
+use crate::storage::PASS_CHUNK;
 use rayon::prelude::*;
 use wide::{f32x4, CmpLe};
 
