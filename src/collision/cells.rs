@@ -210,8 +210,26 @@ impl CellGrid {
         let own = row * n;
         let start = |c: usize| self.start[c] as usize;
         let mut ranges = [(0, 0, Vec3::zeros()); 10];
+        let shifts = rows.map(|(_, sx, sy)| Vec3::new(sx, sy, 0.0));
         for a in start(own)..start(own + n) {
             let z = self.cell_of[a] as usize - own;
+            if 0 < z && z + 1 < n {
+                // Away from the row's ends (nearly always): five ranges, a
+                // fixed count the loops over them can be unrolled for.
+                let forward = |k: usize| {
+                    let base = rows[k].0 + z;
+                    (start(base - 1), start(base + 2), shifts[k])
+                };
+                let ranges = [
+                    (a + 1, start(own + z + 2), Vec3::zeros()),
+                    forward(0),
+                    forward(1),
+                    forward(2),
+                    forward(3),
+                ];
+                f(a, &ranges);
+                continue;
+            }
             let mut len = 0;
             let mut push = |from: usize, to: usize, shift: Vec3| {
                 ranges[len] = (from, to, shift);
