@@ -235,16 +235,16 @@ impl CellGrid {
                 ranges[len] = (from, to, shift);
                 len += 1;
             };
-            // Own row: the rest of this cell, then cell z + 1 (across the face
-            // when z is the last cell).
-            if z + 1 < n {
-                push(a + 1, start(own + z + 2), Vec3::zeros());
+            // At a row's end (z is 0 or n - 1): the own row's rest of this
+            // cell, then cell z + 1 (across the face when z is the last cell);
+            // each forward row's three cells, split where they wrap.
+            if z == 0 {
+                push(a + 1, start(own + 2), Vec3::zeros());
             } else {
                 push(a + 1, start(own + n), Vec3::zeros());
                 push(start(own), start(own + 1), Vec3::new(0.0, 0.0, edge));
             }
-            for &(base, sx, sy) in &rows {
-                let shift = Vec3::new(sx, sy, 0.0);
+            for (&(base, sx, sy), &shift) in rows.iter().zip(&shifts) {
                 if z == 0 {
                     push(
                         start(base + n - 1),
@@ -252,11 +252,9 @@ impl CellGrid {
                         Vec3::new(sx, sy, -edge),
                     );
                     push(start(base), start(base + 2), shift);
-                } else if z == n - 1 {
+                } else {
                     push(start(base + n - 2), start(base + n), shift);
                     push(start(base), start(base + 1), Vec3::new(sx, sy, edge));
-                } else {
-                    push(start(base + z - 1), start(base + z + 2), shift);
                 }
             }
             f(a, &ranges[..len]);
