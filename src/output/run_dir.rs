@@ -4,6 +4,7 @@
 //! half-replaced result directory.
 
 use crate::lineage::{Fate, Merge};
+use crate::output::csv_text::{Record, TextRow};
 use crate::run::RunResult;
 use crate::simulation::{CollisionEvent, Outcome};
 use rayon::prelude::*;
@@ -263,10 +264,10 @@ const CSV_BLOCK: usize = 1 << 16;
 /// Rows per parallel task.
 const CSV_PIECE: usize = 4096;
 
-/// Writes rows `0..count` (row k is `row(k)`) as `write_csv` would, with the
-/// text formatted in parallel pieces and written in order: the same bytes,
-/// for the files that have a row per particle or per collision.
-fn write_csv_parallel<T: Serialize>(
+/// Writes the header and rows `0..count` (row k is `row(k)`), the text
+/// formatted in parallel pieces and written in order, for the files that have
+/// a row per particle or per collision.
+fn write_csv_parallel<T: TextRow>(
     path: &Path,
     count: usize,
     row: impl Fn(usize) -> T + Sync,
@@ -274,23 +275,22 @@ fn write_csv_parallel<T: Serialize>(
     let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
     let file = fs::File::create(path).map_err(|e| err(&e))?;
     let mut out = std::io::BufWriter::new(file);
+    writeln!(out, "{}", T::HEADER).map_err(|e| err(&e))?;
     for block in (0..count).step_by(CSV_BLOCK) {
         let end = (block + CSV_BLOCK).min(count);
         let starts: Vec<usize> = (block..end).step_by(CSV_PIECE).collect();
-        let pieces: Vec<Result<Vec<u8>, String>> = starts
+        let pieces: Vec<Vec<u8>> = starts
             .par_iter()
             .map(|&from| {
-                let mut w = csv::WriterBuilder::new()
-                    .has_headers(from == 0)
-                    .from_writer(Vec::new());
+                let mut text = Vec::new();
                 for k in from..(from + CSV_PIECE).min(end) {
-                    w.serialize(row(k)).map_err(|e| err(&e))?;
+                    row(k).write(&mut text);
                 }
-                w.into_inner().map_err(|e| err(&e))
+                text
             })
             .collect();
         for piece in pieces {
-            out.write_all(&piece?).map_err(|e| err(&e))?;
+            out.write_all(&piece).map_err(|e| err(&e))?;
         }
     }
     out.flush().map_err(|e| err(&e))
@@ -332,7 +332,8 @@ fn size_rows(r: &RunResult) -> impl Iterator<Item = SizeRow> + '_ {
 }
 
 /// One row of `events.csv`, written by runs and read back by `story`.
-#[derive(Serialize, Deserialize)]
+#[derive(Deserialize)]
+#[cfg_attr(test, derive(Serialize))]
 pub struct EventRow {
     pub time_s: f64,
     pub step: u64,
@@ -346,6 +347,29 @@ pub struct EventRow {
     pub outcome: Outcome,
     pub survivor_id: Option<u32>,
     pub diameter_after_m: Option<f64>,
+}
+
+impl TextRow for EventRow {
+    const HEADER: &'static str =
+        "time_s,step,id1,id2,d1_m,d2_m,normal_velocity_m_s,tangential_velocity_m_s,\
+                                  critical_velocity_m_s,outcome,survivor_id,diameter_after_m";
+
+    fn write(&self, out: &mut Vec<u8>) {
+        Record::new(out)
+            .float(self.time_s)
+            .int(self.step)
+            .int(self.id1)
+            .int(self.id2)
+            .float(self.d1_m)
+            .float(self.d2_m)
+            .float(self.normal_velocity_m_s)
+            .float(self.tangential_velocity_m_s)
+            .float(self.critical_velocity_m_s)
+            .word(self.outcome.name())
+            .opt_int(self.survivor_id)
+            .opt_float(self.diameter_after_m)
+            .end();
+    }
 }
 
 impl From<&CollisionEvent> for EventRow {
@@ -386,7 +410,7 @@ impl From<EventRow> for CollisionEvent {
     }
 }
 
-#[derive(Serialize)]
+#[cfg_attr(test, derive(Serialize))]
 struct ParticleRow {
     id: u32,
     initial_diameter_m: f64,
@@ -405,6 +429,31 @@ struct ParticleRow {
     vx_m_s: Option<f64>,
     vy_m_s: Option<f64>,
     vz_m_s: Option<f64>,
+}
+
+impl TextRow for ParticleRow {
+    const HEADER: &'static str = "id,initial_diameter_m,final_diameter_m,fate,absorbed_by,absorbed_at_s,\
+                                  absorbed_direct,absorbed_total,root_id,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s";
+
+    fn write(&self, out: &mut Vec<u8>) {
+        Record::new(out)
+            .int(self.id)
+            .float(self.initial_diameter_m)
+            .float(self.final_diameter_m)
+            .word(self.fate)
+            .opt_int(self.absorbed_by)
+            .opt_float(self.absorbed_at_s)
+            .int(self.absorbed_direct)
+            .int(self.absorbed_total)
+            .int(self.root_id)
+            .opt_float(self.x_m)
+            .opt_float(self.y_m)
+            .opt_float(self.z_m)
+            .opt_float(self.vx_m_s)
+            .opt_float(self.vy_m_s)
+            .opt_float(self.vz_m_s)
+            .end();
+    }
 }
 
 /// `particles.csv`: every initial particle, by id.
@@ -583,4 +632,106 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "command_line": r.command_line,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The csv crate's text of `rows`, header first.
+    fn csv_text<T: Serialize>(rows: &[T]) -> Vec<u8> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in rows {
+            w.serialize(r).unwrap();
+        }
+        w.into_inner().unwrap()
+    }
+
+    fn text<T: TextRow>(rows: &[T]) -> Vec<u8> {
+        let mut out = format!("{}\n", T::HEADER).into_bytes();
+        for r in rows {
+            r.write(&mut out);
+        }
+        out
+    }
+
+    /// Floats of every kind the files can hold: tiny, huge, negative zero,
+    /// integral, not finite.
+    const FLOATS: [f64; 10] = [
+        5e-6,
+        -1.2345678901234567e-7,
+        0.0,
+        -0.0,
+        3.0,
+        1e300,
+        f64::MIN_POSITIVE,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+
+    #[test]
+    fn event_rows_are_the_text_csv_writes() {
+        let outcomes = [
+            Outcome::Agglomeration,
+            Outcome::FrictionSliding,
+            Outcome::FrictionNonSliding,
+        ];
+        let rows: Vec<EventRow> = (0..30)
+            .map(|k| {
+                let f = |o: usize| FLOATS[(k + o) % FLOATS.len()];
+                EventRow {
+                    time_s: f(0),
+                    step: [0, 7, u64::MAX][k % 3],
+                    id1: k as u32,
+                    id2: u32::MAX - k as u32,
+                    d1_m: f(1),
+                    d2_m: f(2),
+                    normal_velocity_m_s: f(3),
+                    tangential_velocity_m_s: f(4),
+                    critical_velocity_m_s: f(5),
+                    outcome: outcomes[k % 3],
+                    survivor_id: (k % 2 == 0).then_some(k as u32),
+                    diameter_after_m: (k % 4 < 2).then_some(f(6)),
+                }
+            })
+            .collect();
+        assert_eq!(
+            String::from_utf8(text(&rows)).unwrap(),
+            String::from_utf8(csv_text(&rows)).unwrap()
+        );
+    }
+
+    #[test]
+    fn particle_rows_are_the_text_csv_writes() {
+        let fates = [Fate::Untouched, Fate::Grower, Fate::Absorbed];
+        let rows: Vec<ParticleRow> = (0..30)
+            .map(|k| {
+                let f = |o: usize| FLOATS[(k + o) % FLOATS.len()];
+                let survivor = k % 3 != 2;
+                let some = |o: usize| survivor.then_some(f(o));
+                ParticleRow {
+                    id: k as u32,
+                    initial_diameter_m: f(0),
+                    final_diameter_m: f(1),
+                    fate: fates[k % 3].name(),
+                    absorbed_by: (!survivor).then_some(u32::MAX),
+                    absorbed_at_s: (!survivor).then_some(f(2)),
+                    absorbed_direct: k,
+                    absorbed_total: usize::MAX - k,
+                    root_id: 3 * k as u32,
+                    x_m: some(3),
+                    y_m: some(4),
+                    z_m: some(5),
+                    vx_m_s: some(6),
+                    vy_m_s: some(7),
+                    vz_m_s: some(8),
+                }
+            })
+            .collect();
+        assert_eq!(
+            String::from_utf8(text(&rows)).unwrap(),
+            String::from_utf8(csv_text(&rows)).unwrap()
+        );
+    }
 }
