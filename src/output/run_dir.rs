@@ -86,7 +86,20 @@ pub fn write_run(dir: &Path, r: &RunResult, force: bool) -> Result<(), String> {
     remove_stale_temps(&parent);
     let tmp = parent.join(temp_name("tmp"));
     fs::create_dir(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
-    let written = write_all(&tmp, r).and_then(|_| swap_into_place(&tmp, dir, &parent));
+    // The files are formatted on as many threads as the run used (its
+    // `--threads`), not on rayon's global pool of every core.
+    let written = rayon::ThreadPoolBuilder::new()
+        .num_threads(r.threads)
+        .build()
+        .map_err(|e| {
+            format!(
+                "cannot start {} threads to write {}: {e}",
+                r.threads,
+                dir.display()
+            )
+        })
+        .and_then(|pool| pool.install(|| write_all(&tmp, r)))
+        .and_then(|_| swap_into_place(&tmp, dir, &parent));
     if written.is_err() {
         let _ = fs::remove_dir_all(&tmp);
     }
