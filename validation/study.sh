@@ -1,8 +1,9 @@
 # Shared start of the validation studies that run sweeps (sourced by
 # model-choice/run.sh and paper-trends/run.sh from the repository root).
 # study_start DEFAULT_OUT "$@" reads the arguments [--update] [OUT_DIR],
-# builds the release binary, and sets update (1 with --update), out, threads
-# ($THREADS, default all cores) and bin (under $CARGO_TARGET_DIR when set).
+# and sets update (1 with --update), out, threads ($THREADS, default all
+# cores) and bin (validation/bin.sh).
+source validation/bin.sh
 study_start() {
   local default_out=$1
   shift
@@ -14,6 +15,5 @@ study_start() {
   fi
   out=${1:-$default_out}
   threads=${THREADS:-$(nproc)}
-  cargo build --release --quiet
-  bin=${CARGO_TARGET_DIR:-target}/release/sootpath
+  sootpath_bin "$PWD"
 }

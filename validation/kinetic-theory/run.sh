@@ -12,14 +12,15 @@ case "${1:-}" in
   "") ;;
   *) echo "usage: $0 [--update]" >&2; exit 2 ;;
 esac
-cargo build --release --quiet
+source validation/bin.sh
+sootpath_bin "$PWD"
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 for phi in 0.005 0.03; do
   # box edge for this volume fraction: 20000 spheres of 10 um
   edge=$(python3 -c "import math; print((20000*math.pi/6*1e-15/$phi)**(1/3))")
   for mode in trajectory stochastic; do
-    target/release/sootpath run validation/kinetic-theory/case.toml --out "$out/$mode-$phi" --quiet \
+    "$bin" run validation/kinetic-theory/case.toml --out "$out/$mode-$phi" --quiet \
       --set domain.edge_m="$edge" --set collision.detection="\"$mode\""
   done
 done

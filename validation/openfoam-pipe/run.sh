@@ -7,7 +7,7 @@
 # 1. cases/openfoam/run.sh for v = 0.5, 1, 2, 3 m/s at 293.15 K and
 #    v = 2 m/s at 773.15 K; friction factor against Blasius (must be within
 #    10 %), centreline k and epsilon against the Fluent estimate.
-# 2. target/release/sootpath run cases/paper/baseline.toml at each point, with
+# 2. sootpath run cases/paper/baseline.toml at each point (validation/bin.sh), with
 #    turbulence.source = "analytic" and = "openfoam" (centreline sample), for
 #    the Stokes numbers and f_c, f_a/f_c.
 # Writes results.csv, results.md and a plot (results.png with matplotlib,
@@ -31,10 +31,8 @@ done
 [ -n "$update" ] && report="$here"
 mkdir -p "$report"
 export WM_PROJECT_DIR="${WM_PROJECT_DIR:-/usr/share/openfoam}"
-bin="${SOOTPATH_BIN:-$root/target/release/sootpath}"
-if [ ! -x "$bin" ]; then
-    (cd "$root" && cargo build --release)
-fi
+source "$root/validation/bin.sh"
+sootpath_bin "$root"
 if [ -n "$keep" ]; then work="$keep"; mkdir -p "$work"; else work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT; fi
 
 extra=()

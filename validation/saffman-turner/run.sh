@@ -27,8 +27,8 @@ while [ $# -gt 0 ]; do
         *) echo "usage: $0 [--update] [--seeds-scale F]" >&2; exit 2 ;;
     esac
 done
-bin="${SOOTPATH_BIN:-$root/target/release/sootpath}"
-(cd "$root" && cargo build --release --quiet)
+source "$root/validation/bin.sh"
+sootpath_bin "$root"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 case_file="$root/cases/paper/baseline.toml"
