@@ -1,6 +1,8 @@
 //! The speed targets of issue 9, each printed beside its measured figure
 //! (whole-process runs of the release binary, events written):
-//! - the paper's baseline at N = 1e5, 100 steps: median wall of 5 runs;
+//! - the paper's baseline at N = 1e5, 100 steps: median wall of 5 runs, its
+//!   stages, and the floor under it: the fluid model's normal draws, pow and
+//!   expm1 alone, with the serial contacts and the time outside the step;
 //! - N = 1e6 at the baseline volume fraction (box scaled up), 100 steps;
 //! - N = 1e7 at that volume fraction, 10 steps, median of 3: peak RSS per particle
 //!   and stepping cost per particle-step against the N = 1e5 figure;
@@ -11,6 +13,10 @@
 //! (runs per median, default 5), `--threads N`, `--big` (also N = 1e7, which
 //! needs about 3 GB), `--sweep`. Benchmarks, not tests: nothing here asserts.
 
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+use sootpath::rng::{Purpose, Streams};
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
@@ -149,6 +155,48 @@ fn medians(runs: usize, f: impl Fn() -> Measure) -> Medians {
     }
 }
 
+/// The wall time, s, of the libm and random work alone that the baseline's
+/// fluid model asks of every particle-step, at N = 1e5 over 100 steps on
+/// `threads` threads: three normal draws from the particle's own stream, the
+/// Schiller-Naumann pow of its slip Reynolds number and the expm1 of its
+/// exact response, reading and writing one f64 per particle (a lower bound on
+/// the fluid stage with these generators and libm). Median of `runs`.
+fn fluid_floor(threads: usize, runs: usize) -> f64 {
+    const N: usize = 100_000;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
+    // Slip Reynolds numbers and dt/tau_p of the baseline's order.
+    let re: Vec<f64> = (0..N).map(|k| 1e-3 + 1e-7 * k as f64).collect();
+    let mut out = vec![0.0f64; N];
+    let once = |out: &mut Vec<f64>| {
+        let started = Instant::now();
+        for step in 0..100u64 {
+            let streams = Streams::new(1, Purpose::FluidVelocity, step);
+            out.par_chunks_mut(1024)
+                .zip(re.par_chunks(1024))
+                .enumerate()
+                .for_each(|(c, (out, re))| {
+                    for (k, (o, &re)) in out.iter_mut().zip(re).enumerate() {
+                        let mut rng = streams.get((c * 1024 + k) as u64);
+                        let xi: [f64; 3] = std::array::from_fn(|_| rng.sample(StandardNormal));
+                        // The last result enters at 1e-300 of itself so that
+                        // nothing is hoisted out of the steps.
+                        let re = re + 1e-300 * *o;
+                        *o = xi[0] + xi[1] + xi[2] + re.powf(0.687) + (-30.0 * re).exp_m1();
+                    }
+                });
+        }
+        started.elapsed().as_secs_f64()
+    };
+    // A first pass, untimed, starts the pool's threads and touches the memory.
+    pool.install(|| once(&mut out));
+    let times = (0..runs).map(|_| pool.install(|| once(&mut out))).collect();
+    std::hint::black_box(&out);
+    median(times)
+}
+
 fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")
         .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
@@ -200,6 +248,19 @@ fn main() {
     println!(
         "  stages, ns of wall per particle-step: {}",
         split.join(", ")
+    );
+    let floor = fluid_floor(threads, runs);
+    let contacts = base
+        .stages
+        .iter()
+        .find(|(name, _)| name == "contacts")
+        .map_or(0.0, |s| s.1);
+    let outside = wall - base.stepping;
+    println!(
+        "  floor: the fluid model's draws, pow and expm1 alone take {floor:.3} s; with the \
+         serial contacts ({contacts:.3} s) and the time outside the step ({outside:.3} s) that is \
+         {:.3} s before any pair search, sort or end positions",
+        floor + contacts + outside
     );
 
     let l = medians(runs, || {
