@@ -363,9 +363,11 @@ pub struct EventRow {
 }
 
 impl TextRow for EventRow {
-    const HEADER: &'static str =
-        "time_s,step,id1,id2,d1_m,d2_m,normal_velocity_m_s,tangential_velocity_m_s,\
-                                  critical_velocity_m_s,outcome,survivor_id,diameter_after_m";
+    const HEADER: &'static str = concat!(
+        "time_s,step,id1,id2,d1_m,d2_m,",
+        "normal_velocity_m_s,tangential_velocity_m_s,critical_velocity_m_s,",
+        "outcome,survivor_id,diameter_after_m"
+    );
 
     fn write(&self, out: &mut Vec<u8>) {
         Record::new(out)
@@ -445,8 +447,10 @@ struct ParticleRow {
 }
 
 impl TextRow for ParticleRow {
-    const HEADER: &'static str = "id,initial_diameter_m,final_diameter_m,fate,absorbed_by,absorbed_at_s,\
-                                  absorbed_direct,absorbed_total,root_id,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s";
+    const HEADER: &'static str = concat!(
+        "id,initial_diameter_m,final_diameter_m,fate,absorbed_by,absorbed_at_s,",
+        "absorbed_direct,absorbed_total,root_id,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s"
+    );
 
     fn write(&self, out: &mut Vec<u8>) {
         Record::new(out)
