@@ -246,8 +246,8 @@ impl PairSearch {
                         grid.cell_count().min(k * chunk)..grid.cell_count().min((k + 1) * chunk);
                     for c in slots {
                         for a in grid.cell_range(c) {
-                            grid.for_each_near(grid.coords_of(a), 1, |b| {
-                                let b = b as usize;
+                            // Storage is in cell order: entries are slots.
+                            grid.for_each_entry_near(grid.coords_of(a), 1, |b| {
                                 if b > a {
                                     test(a, b, bx.min_image(&pos[a], &pos[b]), out);
                                 }
@@ -323,8 +323,9 @@ impl PairSearch {
         let (oa, wa) = (pa.offset_at(t, dt), pa.remaining_from(t, dt));
         let reaches = &self.reaches;
         let edge = bx.edge as f32;
-        grid.for_each_near(grid.coords_of(a), layers, |j| {
-            let j = j as usize;
+        // Storage is in the grid's cell order (the step sorts it before the
+        // pair search), so an entry of the cell list is a storage slot.
+        grid.for_each_entry_near(grid.coords_of(a), layers, |j| {
             // Each path stays within its extent of its start-of-step position.
             if !reaches.near_pair(a, j, edge) || j == a || !alive[j] {
                 return;
