@@ -6,7 +6,7 @@
 //! contact queue, the stochastic cells); the outcome of a contact is applied
 //! to the state in `outcomes.rs`.
 
-use crate::collision::cells::CellGrid;
+use crate::collision::cells::{CellGrid, CellIndex};
 use crate::collision::contact_queue::ContactQueue;
 use crate::collision::detection::{disc_normal, stochastic_probability};
 use crate::collision::encounters::Encounters;
@@ -292,20 +292,27 @@ impl Simulation {
                 lap(&mut self.stage_times.pairs);
                 self.stage_contacts_in_time_order()?;
                 lap(&mut self.stage_times.contacts);
-                self.stage_end_positions();
+                // The end positions are those the re-sort will sort: their
+                // pass writes the keys of its grid.
+                let next = CellIndex::new(self.cells_for_next_step(), self.settings.bx.edge);
+                self.stage_end_positions(next);
                 lap(&mut self.stage_times.end_positions);
+                self.stage_compact(Some(next));
             }
             DetectionMode::Stochastic {
                 cells_per_edge,
                 partner,
             } => {
-                self.stage_end_positions();
+                // The collision cells are built on the end positions; the
+                // re-sort that follows the merges reads the positions again.
+                let cells = CellIndex::new(cells_per_edge, self.settings.bx.edge);
+                self.stage_end_positions(cells);
                 lap(&mut self.stage_times.end_positions);
-                self.stage_stochastic_collisions(cells_per_edge, partner);
+                self.stage_stochastic_collisions(cells, partner);
                 lap(&mut self.stage_times.contacts);
+                self.stage_compact(None);
             }
         }
-        self.stage_compact();
         lap(&mut self.stage_times.compact);
         self.step += 1;
         self.time = self.step as f64 * self.settings.dt;
@@ -425,10 +432,12 @@ impl Simulation {
         );
     }
 
-    /// Positions and velocities at the end of the step.
-    fn stage_end_positions(&mut self) {
+    /// Positions and velocities at the end of the step, and each position's
+    /// cell in the grid of `index` (the grid's keys).
+    fn stage_end_positions(&mut self, index: CellIndex) {
         let bx = self.settings.bx;
         let p = &mut self.particles;
+        let keys = self.grid.keys_mut(p.len());
         p.pos
             .par_chunks_mut(PASS_CHUNK)
             .zip(p.vel.par_chunks_mut(PASS_CHUNK))
@@ -436,10 +445,13 @@ impl Simulation {
                 p.us.par_chunks(PASS_CHUNK)
                     .zip(self.paths.par_chunks(PASS_CHUNK)),
             )
-            .for_each(|((x, v), (us, q))| {
-                for ((x, v), (&us, q)) in x.iter_mut().zip(v).zip(us.iter().zip(q)) {
+            .zip(keys.par_chunks_mut(PASS_CHUNK))
+            .for_each(|(((x, v), (us, q)), keys)| {
+                for (((x, v), (&us, q)), key) in x.iter_mut().zip(v).zip(us.iter().zip(q)).zip(keys)
+                {
                     *x = bx.wrap(*x + q.off0 + q.disp);
                     *v = q.end_velocity(*v, us);
+                    *key = index.of(x);
                 }
             });
     }
@@ -447,10 +459,10 @@ impl Simulation {
     /// Stochastic collisions with real partners in the same cell of volume
     /// V_cell (docs/model.md section 5); the relative velocity of the draw is
     /// the real one or Sommerfeld's (docs/correlated.md section 7).
-    fn stage_stochastic_collisions(&mut self, cells_per_edge: usize, partner: PartnerVelocity) {
+    fn stage_stochastic_collisions(&mut self, cells: CellIndex, partner: PartnerVelocity) {
         let dt = self.settings.dt;
-        self.grid
-            .build(&self.particles.pos, cells_per_edge, self.settings.bx.edge);
+        // The end positions wrote the keys.
+        self.grid.build_from_keys(None, cells);
         let v_cell = self.grid.cell_edge().powi(3);
         // Outcomes change the particles while the cells are visited: the cells'
         // own state is set aside meanwhile.
@@ -496,28 +508,37 @@ impl Simulation {
         self.grid = grid;
     }
 
-    /// Removes absorbed particles, deferred to one point in the step, and
-    /// sorts storage into the cell order of the new positions on this step's
-    /// grid, so that the next step's pair search reads each cell's particles
-    /// contiguously in storage and reuses that grid if its cells are the same
-    /// size. Particles rarely change cell in a step, so the sort moves data
-    /// almost in order. The order depends on positions only, never on thread
-    /// count.
-    fn stage_compact(&mut self) {
-        let n = match self.grid.cells_per_edge() {
+    /// The cells per edge of the grid storage is sorted by at the end of
+    /// the step.
+    fn cells_for_next_step(&self) -> usize {
+        match self.grid.cells_per_edge() {
             0 => cells_for_count(self.n_alive),
             // Stochastic detection keeps the grid of its collision cells.
             n if matches!(self.settings.detection, DetectionMode::Stochastic { .. }) => n,
             n => self
                 .search
                 .cells_for_next_step(n, self.n_alive, self.settings.bx.edge),
-        };
+        }
+    }
+
+    /// Removes absorbed particles, deferred to one point in the step, and
+    /// sorts storage into the cell order of the new positions on this step's
+    /// grid, so that the next step's pair search reads each cell's particles
+    /// contiguously in storage and reuses that grid if its cells are the same
+    /// size. Particles rarely change cell in a step, so the sort moves data
+    /// almost in order. The order depends on positions only, never on thread
+    /// count. `keyed`: the grid whose keys the end positions wrote (else they
+    /// are computed here, from positions merges may have moved).
+    fn stage_compact(&mut self, keyed: Option<CellIndex>) {
         let sort = if self.n_alive < self.particles.len() {
             Sort::DroppingAbsorbed
         } else {
             Sort::Particles
         };
-        self.sort_storage(n, sort);
+        match keyed {
+            Some(index) => self.sort_storage_keyed(index, sort),
+            None => self.sort_storage(self.cells_for_next_step(), sort),
+        }
     }
 
     /// Sorts storage into the cell order of the grid the first step will
@@ -536,6 +557,20 @@ impl Simulation {
         let alive = (sort == Sort::DroppingAbsorbed).then_some(&self.alive[..]);
         self.grid
             .build_alive(&self.particles.pos, alive, n, self.settings.bx.edge);
+        self.store_in_grid_order(sort);
+    }
+
+    /// As `sort_storage`, on the grid of `index` whose keys the end positions
+    /// wrote.
+    fn sort_storage_keyed(&mut self, index: CellIndex, sort: Sort) {
+        let alive = (sort == Sort::DroppingAbsorbed).then_some(&self.alive[..]);
+        self.grid.build_from_keys(alive, index);
+        self.store_in_grid_order(sort);
+    }
+
+    /// Stores the particles (and with `Sort::MidStep` the step's paths,
+    /// relaxation times and extents) in the order of the grid just built.
+    fn store_in_grid_order(&mut self, sort: Sort) {
         let grid = &self.grid;
         self.encounters.remap(|s| grid.new_slot(s));
         let order = self.grid.order();

@@ -7,9 +7,11 @@ use crate::storage::PASS_CHUNK;
 use rayon::prelude::*;
 
 /// Which cell of a grid of `n` cells an edge a position (wrapped into the
-/// box) lies in.
+/// box) lies in: `CellGrid::build_alive` computes the cell of every position
+/// with it, and a pass that writes the positions can compute them itself
+/// (`CellGrid::keys_mut`, then `CellGrid::build_from_keys`).
 #[derive(Debug, Clone, Copy)]
-struct CellIndex {
+pub struct CellIndex {
     n: usize,
     /// Cell edge, m, and its inverse.
     h: f64,
@@ -17,7 +19,7 @@ struct CellIndex {
 }
 
 impl CellIndex {
-    fn new(n: usize, edge: f64) -> CellIndex {
+    pub fn new(n: usize, edge: f64) -> CellIndex {
         let n = n.max(1);
         let h = edge / n as f64;
         CellIndex {
@@ -29,7 +31,8 @@ impl CellIndex {
 
     /// The flat index of the cell of `x`. (Through i32: the float to
     /// unsigned conversion costs half as much again on x86-64.)
-    fn of(&self, x: &Vec3) -> u32 {
+    #[inline]
+    pub fn of(&self, x: &Vec3) -> u32 {
         let top = self.n as i32 - 1;
         let c = |v: f64| ((v * self.inv_h) as i32).clamp(0, top) as usize;
         CellGrid::flat_of(self.n, [c(x.x), c(x.y), c(x.z)]) as u32
@@ -53,13 +56,9 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
-    /// Sorts `positions` (wrapped into [0, edge)) into `n`^3 cells.
-    pub fn build(&mut self, positions: &[Vec3], n: usize, edge: f64) {
-        self.build_alive(positions, None, n, edge);
-    }
-
-    /// As `build`, leaving out the particles that are not `alive` (all are
-    /// when `alive` is None): `order()` then lists the survivors only.
+    /// Sorts `positions` (wrapped into [0, edge)) into `n`^3 cells, leaving
+    /// out the particles that are not `alive` (all are when `alive` is None):
+    /// `order()` then lists the survivors only.
     pub fn build_alive(&mut self, positions: &[Vec3], alive: Option<&[bool]>, n: usize, edge: f64) {
         let index = CellIndex::new(n, edge);
         self.cell_of.resize(positions.len(), 0);
@@ -71,6 +70,20 @@ impl CellGrid {
                     *c = index.of(x);
                 }
             });
+        self.sort(alive, index);
+    }
+
+    /// Where a pass over `count` positions writes the cell of each
+    /// (`CellIndex::of`) for the next `build_from_keys`: at N = 1e7 reading
+    /// the positions again for their cells took a fifth of the re-sort.
+    pub fn keys_mut(&mut self, count: usize) -> &mut [u32] {
+        self.cell_of.resize(count, 0);
+        &mut self.cell_of
+    }
+
+    /// As `build_alive`, with the cells already written into `keys_mut` by
+    /// `index` (the same grid the positions would give).
+    pub fn build_from_keys(&mut self, alive: Option<&[bool]>, index: CellIndex) {
         self.sort(alive, index);
     }
 
@@ -141,7 +154,7 @@ impl CellGrid {
             });
     }
 
-    /// Between `build` and `adopt_order`: where particle `i` now lies in the
+    /// Between a build and `adopt_order`: where particle `i` now lies in the
     /// cell-ordered list, or None if the build left it out.
     pub fn new_slot(&self, i: u32) -> Option<u32> {
         self.cell_range(self.cell_of[i as usize] as usize)
@@ -349,7 +362,7 @@ mod tests {
             })
             .collect();
         let mut g = CellGrid::default();
-        g.build(&pts, 4, edge);
+        g.build_alive(&pts, None, 4, edge);
         // A corner cell's 27 neighbours wrap across all three faces.
         let mut seen = Vec::new();
         g.for_each_entry_near(g.coords_of(0), 1, |k| seen.push(g.order()[k]));
@@ -375,7 +388,7 @@ mod tests {
             .map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen()))
             .collect();
         let mut g = CellGrid::default();
-        g.build(&pts, n, 1.0);
+        g.build_alive(&pts, None, n, 1.0);
         // Storage in cell order, as the stencil needs.
         let pts: Vec<Vec3> = g.order().iter().map(|&i| pts[i as usize]).collect();
         g.adopt_order();
