@@ -561,7 +561,7 @@ impl Figure {
     }
 
     fn pt(&self, points: f64) -> f64 {
-        points * self.dpi / 72.0
+        pt(self.dpi, points)
     }
 
     fn title_px(&self) -> f64 {
@@ -601,7 +601,63 @@ impl Figure {
     }
 }
 
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<TickedAxis, TickedAxis>>;
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<TickedAxis, TickedAxis>>;
+
+/// Pixels of `points` at `dpi`.
+pub(crate) fn pt(dpi: f64, points: f64) -> f64 {
+    points * dpi / 72.0
+}
+
+/// Where the frames of charts differ between pictures.
+pub(crate) struct FrameStyle {
+    /// Room for the y tick labels, points.
+    pub y_label_area_pt: f64,
+    /// Grid lines at the labelled ticks, and between them.
+    pub bold_grid: ShapeStyle,
+    pub light_grid: ShapeStyle,
+    /// The axis lines and the tick marks' length, points (None: plotters' own).
+    pub axes: Option<(ShapeStyle, f64)>,
+}
+
+/// A chart on `area` at `dpi`: the caption, each axis with its description
+/// and labelled ticks, and the grid and axes of `style`.
+pub(crate) fn framed_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    (xa, x_desc): (&Axis, &str),
+    (ya, y_desc): (&Axis, &str),
+    dpi: f64,
+    style: &FrameStyle,
+) -> Result<Chart<'a, DB>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let px = |p: f64| pt(dpi, p);
+    let font = (FONT, px(10.0)).into_font();
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, px(11.0)).into_font())
+        .margin(px(8.0) as u32)
+        .x_label_area_size(px(34.0) as u32)
+        .y_label_area_size(px(style.y_label_area_pt) as u32)
+        .build_cartesian_2d(xa.coord(), ya.coord())?;
+    let xf = |v: &f64| xa.label(*v);
+    let yf = |v: &f64| ya.label(*v);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(font.clone())
+        .axis_desc_style(font)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .bold_line_style(style.bold_grid)
+        .light_line_style(style.light_grid);
+    if let Some((axis, tick_pt)) = style.axes {
+        mesh.axis_style(axis)
+            .set_all_tick_mark_size(px(tick_pt) as u32);
+    }
+    mesh.draw()?;
+    Ok(chart)
+}
 
 /// Markers: circle, square, triangle, diamond, then again.
 fn draw_marker<DB: DrawingBackend>(
@@ -656,28 +712,20 @@ where
     };
     let (plot_area, legend_area) = area.split_horizontally(w - legend_w);
     let (xa, ya) = p.axes();
-    let font = (FONT, px(10.0)).into_font();
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(&p.title, (FONT, px(11.0)).into_font())
-        .margin(px(8.0) as u32)
-        .x_label_area_size(px(34.0) as u32)
-        .y_label_area_size(px(58.0) as u32)
-        .build_cartesian_2d(xa.coord(), ya.coord())?;
-    let xf = |v: &f64| xa.label(*v);
-    let yf = |v: &f64| ya.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc(p.x_label.as_str())
-        .y_desc(p.y_label.as_str())
-        .label_style(font.clone())
-        .axis_desc_style(font.clone())
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .bold_line_style(RGBColor(210, 210, 210).stroke_width(1))
-        .light_line_style(RGBColor(238, 238, 238).stroke_width(1))
-        .axis_style(BLACK.stroke_width(1))
-        .set_all_tick_mark_size(px(3.0) as u32)
-        .draw()?;
+    let frame = FrameStyle {
+        y_label_area_pt: 58.0,
+        bold_grid: RGBColor(210, 210, 210).stroke_width(1),
+        light_grid: RGBColor(238, 238, 238).stroke_width(1),
+        axes: Some((BLACK.stroke_width(1), 3.0)),
+    };
+    let mut chart = framed_chart(
+        &plot_area,
+        &p.title,
+        (&xa, &p.x_label),
+        (&ya, &p.y_label),
+        fig.dpi,
+        &frame,
+    )?;
     let floor = ya.lo;
     let to = |q: &Pt| -> Option<(f64, f64)> {
         let x = xa.at(q.x)?;

@@ -6,7 +6,7 @@
 //! numbered merge.
 
 use crate::lineage::Fate;
-use crate::study::plot::{colour, register_font, Axis, TickedAxis, FONT};
+use crate::study::plot::{colour, framed_chart, pt, register_font, Axis, FrameStyle, FONT};
 use crate::study::story::{Story, Trajectories};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -87,48 +87,19 @@ pub fn merge_marks(story: &Story, t: &Trajectories) -> Vec<MergeMark> {
         .collect()
 }
 
-fn pt(dpi: f64, points: f64) -> f64 {
-    points * dpi / 72.0
-}
-
 fn axis_name(a: usize) -> &'static str {
     ["x", "y", "z"][a]
 }
 
-/// A chart on `area` in the frame both panels of the picture share: the
-/// caption, each axis with its description, labelled ticks and a light grid.
-fn framed_chart<'a, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, Shift>,
-    caption: &str,
-    (xa, x_desc): (&Axis, &str),
-    (ya, y_desc): (&Axis, &str),
-    size: &PictureSize,
-) -> Result<ChartContext<'a, DB, Cartesian2d<TickedAxis, TickedAxis>>, Box<dyn std::error::Error>>
-where
-    DB::ErrorType: 'static,
-{
-    let px = |p: f64| pt(size.dpi, p);
-    let font = (FONT, px(10.0)).into_font();
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, (FONT, px(11.0)).into_font())
-        .margin(px(8.0) as u32)
-        .x_label_area_size(px(34.0) as u32)
-        .y_label_area_size(px(52.0) as u32)
-        .build_cartesian_2d(xa.coord(), ya.coord())?;
-    let xf = |v: &f64| xa.label(*v);
-    let yf = |v: &f64| ya.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .label_style(font.clone())
-        .axis_desc_style(font)
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    Ok(chart)
+/// The frame both panels of the picture share: a light grid at the
+/// labelled ticks only.
+fn frame() -> FrameStyle {
+    FrameStyle {
+        y_label_area_pt: 52.0,
+        bold_grid: RGBColor(225, 225, 225).stroke_width(1),
+        light_grid: WHITE.mix(0.0).into(),
+        axes: None,
+    }
 }
 
 fn draw_trajectories<DB: DrawingBackend>(
@@ -169,7 +140,14 @@ where
     );
     let x_desc = format!("{} (μm, unwrapped)", axis_name(a));
     let y_desc = format!("{} (μm, unwrapped)", axis_name(b));
-    let mut chart = framed_chart(&plot_area, &caption, (&xa, &x_desc), (&ya, &y_desc), size)?;
+    let mut chart = framed_chart(
+        &plot_area,
+        &caption,
+        (&xa, &x_desc),
+        (&ya, &y_desc),
+        size.dpi,
+        &frame(),
+    )?;
     let line_w = px(1.0).round().max(1.0) as u32;
     let r = px(2.5).round().max(2.0) as i32;
     let tracked = story.history.id;
@@ -326,7 +304,8 @@ where
         &caption,
         (&xa, "time t (s)"),
         (&ya, "diameter d (μm)"),
-        size,
+        size.dpi,
+        &frame(),
     )?;
     let line_w = px(1.0).round().max(1.0) as u32;
     let r = px(2.5).round().max(2.0) as i32;
