@@ -294,7 +294,10 @@ impl Simulation {
                 lap(&mut self.stage_times.contacts);
                 // The end positions are those the re-sort will sort: their
                 // pass writes the keys of its grid.
-                let next = CellIndex::new(self.cells_for_next_step(), self.settings.bx.edge);
+                let edge = self.settings.bx.edge;
+                let n = self.grid.cells_per_edge();
+                let next =
+                    CellIndex::new(self.search.cells_for_next_step(n, self.n_alive, edge), edge);
                 self.stage_end_positions(next);
                 lap(&mut self.stage_times.end_positions);
                 self.stage_compact(Some(next));
@@ -508,27 +511,15 @@ impl Simulation {
         self.grid = grid;
     }
 
-    /// The cells per edge of the grid storage is sorted by at the end of
-    /// the step.
-    fn cells_for_next_step(&self) -> usize {
-        match self.grid.cells_per_edge() {
-            0 => cells_for_count(self.n_alive),
-            // Stochastic detection keeps the grid of its collision cells.
-            n if matches!(self.settings.detection, DetectionMode::Stochastic { .. }) => n,
-            n => self
-                .search
-                .cells_for_next_step(n, self.n_alive, self.settings.bx.edge),
-        }
-    }
-
     /// Removes absorbed particles, deferred to one point in the step, and
     /// sorts storage into the cell order of the new positions on this step's
     /// grid, so that the next step's pair search reads each cell's particles
     /// contiguously in storage and reuses that grid if its cells are the same
     /// size. Particles rarely change cell in a step, so the sort moves data
     /// almost in order. The order depends on positions only, never on thread
-    /// count. `keyed`: the grid whose keys the end positions wrote (else they
-    /// are computed here, from positions merges may have moved).
+    /// count. `keyed`: the grid whose keys the end positions wrote; None
+    /// keeps the grid of the step (stochastic detection's collision cells)
+    /// and computes the keys here, from positions merges may have moved.
     fn stage_compact(&mut self, keyed: Option<CellIndex>) {
         let sort = if self.n_alive < self.particles.len() {
             Sort::DroppingAbsorbed
@@ -537,7 +528,7 @@ impl Simulation {
         };
         match keyed {
             Some(index) => self.sort_storage_keyed(index, sort),
-            None => self.sort_storage(self.cells_for_next_step(), sort),
+            None => self.sort_storage(self.grid.cells_per_edge(), sort),
         }
     }
 
