@@ -1,9 +1,11 @@
 //! Pure functions of the state of the gas and of one particle: gas
 //! properties, the turbulence estimate of the pipe, drag and Stokes numbers,
-//! and the kinetic-theory collision rates that a run is compared with.
+//! the kinetic-theory collision rates that a run is compared with, and the
+//! confidence intervals of what a run counts.
 //! Uses nothing else of the crate: every other folder may use it.
 
 pub mod drag;
 pub mod gas;
 pub mod kinetic;
 pub mod turbulence;
+pub mod uncertainty;
