@@ -13,19 +13,16 @@ use std::f64::consts::PI;
 
 impl Simulation {
     /// The outcome of the contact of storage indices i < j at time t, found
-    /// along the straight paths of the step. The outcome sees the particles'
-    /// own velocities at that moment (the exact response, not the secant), so
-    /// restitution means e wherever in the step the contact falls; the pair
-    /// then counts as an encounter and is no contact again until it has
-    /// separated.
+    /// on the exact paths of the step, at the particles' positions and
+    /// velocities at that moment, so restitution means e wherever in the step
+    /// the contact falls.
     pub(crate) fn resolve_contact(&mut self, i: usize, j: usize, t: f64) {
         if self.settings.ghost {
             self.ghost_contact(i, j, t);
             return;
         }
         let dt = self.settings.dt;
-        let (pi, pj) = (self.paths[i], self.paths[j]);
-        let (oi, oj) = (pi.offset_at(t, dt), pj.offset_at(t, dt));
+        let (oi, oj) = (self.offset_at(i, t), self.offset_at(j, t));
         let r = self
             .settings
             .bx
@@ -81,19 +78,17 @@ impl Simulation {
             );
             self.record(i, j, t, &contact, v_cr, rebound.regime.into(), None);
             for (k, v) in [(i, rebound.v1), (j, rebound.v2)] {
-                let q = self.paths[k];
                 let (us, tau) = (self.particles.us[k], self.tau[k]);
-                self.paths[k] = Path::start(t, q.offset_at(t, dt), v, us, tau, dt);
+                self.paths[k] = Path::start(t, self.offset_at(k, t), v, us, tau, dt);
                 self.particles.vel[k] = v;
                 self.queue.invalidate(k);
                 self.search
                     .path_changed(k, &self.paths[k], self.particles.diameter[k]);
             }
-            // The particles now separate; their straight paths for the rest of
-            // the step may not (the secant lags the velocity when dt is not
-            // small against tau_p): then the pair is an encounter until apart.
-            let w = self.paths[j].remaining_from(t, dt) - self.paths[i].remaining_from(t, dt);
-            if r.dot(&w) < 0.0 {
+            // A rebound without normal separation (e = 0 with sliding) leaves
+            // the pair touching: an encounter until apart, so that it is not
+            // taken for a new contact at the same instant.
+            if r.dot(&(rebound.v2 - rebound.v1)) <= 0.0 {
                 self.encounters.insert(i, j);
             }
             self.retest(i, t);
@@ -107,6 +102,16 @@ impl Simulation {
     fn velocity_at(&self, k: usize, t: f64) -> Vec3 {
         let p = &self.particles;
         self.paths[k].velocity_at(t, p.vel[k], p.us[k], self.tau[k])
+    }
+
+    /// Particle k's offset from its start-of-step position at time t into
+    /// the step, on its exact path.
+    fn offset_at(&self, k: usize, t: f64) -> Vec3 {
+        let p = &self.particles;
+        let dt = self.settings.dt;
+        self.paths[k]
+            .offset_at(t, dt, p.vel[k], p.us[k], self.tau[k])
+            .0
     }
 
     fn critical_velocity(&self, d1: f64, d2: f64) -> f64 {
@@ -180,9 +185,8 @@ impl Simulation {
         let p = &self.particles;
         let (di, dj) = (p.diameter[i], p.diameter[j]);
         let (a, b) = self.survivor_first(i, j);
-        let (pa, pb) = (self.paths[a], self.paths[b]);
         let (va, vb) = (self.velocity_at(a, t), self.velocity_at(b, t));
-        let (oa, ob) = (pa.offset_at(t, dt), pb.offset_at(t, dt));
+        let (oa, ob) = (self.offset_at(a, t), self.offset_at(b, t));
         let r_ab = self.settings.bx.min_image(&p.pos[a], &p.pos[b]) + ob - oa;
         let m = merge(p.diameter[a], p.diameter[b], &va, &vb, &r_ab);
         let position = p.pos[a] + oa + m.offset_from_1;

@@ -14,7 +14,7 @@ use crate::input::config::{
 use crate::lineage::Lineage;
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
-use crate::physics::drag::{relaxation_time, StokesNumbers};
+use crate::physics::drag::StokesNumbers;
 use crate::physics::gas::Gas;
 use crate::physics::kinetic::{
     contact_g0, kinetic_collisions, mean_relative_speed, pair_sums, saffman_turner_collisions,
@@ -354,6 +354,9 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
         gas,
         density_kg_m3: case.particles.density_kg_m3,
     };
+    if case.motion.model == MotionModel::Langevin {
+        warnings.extend(langevin_step_warning(case, &turbulence));
+    }
     let motion = match case.motion.model {
         MotionModel::Langevin => FluidModel::Langevin(Langevin {
             u_rms: turbulence.u_rms_m_s,
@@ -446,9 +449,6 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
                 case.particles.diameter_m(), case.particles.density_kg_m3
             )));
         }
-    }
-    if let Some(w) = step_length_warning(case, sizes, &gas) {
-        warnings.push(w);
     }
     Ok(Resolved {
         settings: Settings {
@@ -554,23 +554,20 @@ fn machine_memory_bytes() -> Option<f64> {
     Some(kb * 1024.0)
 }
 
-/// The trajectory modes find contacts along the secant of each particle's
-/// exact response over a step and resolve them at the exact velocities of
-/// contact. Tests verify the scheme (restitution exactly e, one collision per
-/// encounter, f_c and f_a converged in dt) up to dt = tau_p of the smallest
-/// particle; beyond it the secant departs from the path by more than about
-/// 12 % of a step's displacement, so a longer step is warned about.
-fn step_length_warning(case: &Case, sizes: &[f64], gas: &Gas) -> Option<String> {
-    let d_min = sizes.iter().cloned().fold(f64::INFINITY, f64::min);
-    let tau_min = relaxation_time(d_min, case.particles.density_kg_m3, 0.0, gas);
-    let trajectory = !matches!(case.collision.detection, Detection::Stochastic);
-    let ballistic = matches!(case.motion.model, MotionModel::Ballistic);
-    (trajectory && !ballistic && case.run.dt_s > tau_min).then(|| {
+/// `langevin` holds each particle's fluid velocity seen for a step: the
+/// particle velocity variance u'^2 T_L / (T_L + tau_p) and the relative
+/// velocities of kinetic theory need steps short against T_L. Contacts are
+/// exact on the paths for any dt / tau_p (docs/model.md section 5), so the
+/// particles' relaxation sets no limit of its own.
+fn langevin_step_warning(case: &Case, turbulence: &Turbulence) -> Option<String> {
+    let (dt, t_l) = (case.run.dt_s, turbulence.lagrangian_time_s);
+    (dt > 0.05 * t_l).then(|| {
         format!(
-            "run.dt_s = {:e} s is longer than the relaxation time of the smallest particle, tau_p = {tau_min:.3e} s \
-             (d = {d_min:e} m): contact detection along straight paths is verified up to dt = tau_p; expected \
-             run.dt_s <= {tau_min:.3e} s",
-            case.run.dt_s
+            "motion.model = \"langevin\": run.dt_s = {dt:e} s is more than 0.05 T_L ({:.3e} s); the fluid \
+             velocity seen is held for a step, so the particles' velocity statistics depart from the \
+             process's; expected run.dt_s <= {:.3e} s",
+            0.05 * t_l,
+            0.05 * t_l
         )
     })
 }

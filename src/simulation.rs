@@ -11,7 +11,7 @@ use crate::collision::contact_queue::ContactQueue;
 use crate::collision::detection::{disc_normal, stochastic_probability};
 use crate::collision::encounters::Encounters;
 use crate::collision::outcome::{CriticalDiameter, Material};
-use crate::collision::pair_search::{cells_for_count, PairSearch};
+use crate::collision::pair_search::{cells_for_count, Motion, PairSearch};
 use crate::collision::stochastic_cells::StochasticCells;
 use crate::fluid::path::Path;
 use crate::fluid::{FluidModel, ParticleView};
@@ -382,10 +382,16 @@ impl Simulation {
     /// Every pair that can touch within the step, queued in time order.
     fn stage_candidate_pairs(&mut self) {
         let p = &self.particles;
+        let motion = Motion {
+            vel: &p.vel,
+            us: &p.us,
+            tau: &self.tau,
+        };
         self.search.find(
             &p.pos,
             &p.diameter,
             &self.paths,
+            motion,
             &self.grid,
             &self.settings.bx,
             self.settings.dt,
@@ -421,6 +427,11 @@ impl Simulation {
     /// before the end of the step.
     pub(crate) fn retest(&mut self, a: usize, t: f64) {
         let p = &self.particles;
+        let motion = Motion {
+            vel: &p.vel,
+            us: &p.us,
+            tau: &self.tau,
+        };
         self.search.retest(
             a,
             t,
@@ -428,6 +439,7 @@ impl Simulation {
             &p.pos,
             &p.diameter,
             &self.paths,
+            motion,
             &self.alive,
             &self.grid,
             &self.settings.bx,

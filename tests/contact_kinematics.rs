@@ -57,11 +57,9 @@ fn a_slow_head_on_pair_collides_once_at_a_long_step() {
     );
     let r = run_case(&c, 1);
     assert_eq!(r.sim.counts.collisions, 1, "{:?}", r.sim.counts);
-    assert!(
-        r.resolved.warnings.iter().any(|w| w.contains("tau_p")),
-        "a step longer than tau_p is warned about: {:?}",
-        r.resolved.warnings
-    );
+    // Contacts are exact on the paths at any dt / tau_p: a step past tau_p
+    // is no longer warned about (T_L is far longer here).
+    assert!(r.resolved.warnings.is_empty(), "{:?}", r.resolved.warnings);
     // Friction collisions lose energy and the pair ends apart.
     let p = &r.sim.particles;
     assert!(r.sim.settings.bx.min_image(&p.pos[0], &p.pos[1]).norm() > D);
@@ -75,9 +73,9 @@ fn restitution_means_e_wherever_the_contact_falls() {
         for f in [0.02, 0.25, 0.5, 0.75, 0.98] {
             let tau = tau(v);
             let dt = dt_over_tau * tau;
-            // Along the straight path the pair closes at 2 v g, g the secant factor.
-            let g = tau * (1.0 - (-dt / tau).exp()) / dt;
-            let gap = f * dt * 2.0 * v * g;
+            // On the exact paths the gap closes by 2 v tau (1 - e^{-t/tau}) by
+            // time t: the gap that closes at f of the step.
+            let gap = 2.0 * v * tau * (1.0 - (-f * dt / tau).exp());
             let (c, h) = (5e-5, 0.5 * (D + gap));
             let dir = tempfile::tempdir().unwrap();
             let rows = [
@@ -246,4 +244,71 @@ fn initial_state_file_errors_name_the_file_and_what_was_expected() {
         e.contains("particles.count") && e.contains("missing"),
         "{e}"
     );
+}
+
+#[test]
+fn a_head_on_pair_meets_at_the_exact_time_and_speed_at_a_step_past_tau_p() {
+    // Two 5 um particles 15 um apart (centres), 0.05 m/s each towards the
+    // other, in still gas. On the exact paths (Stokes drag with the slip
+    // correction of the step's start) they meet at
+    // t = -tau ln(1 - (15 - 5) um / (2 v tau)), closing at 2 v e^{-t/tau}.
+    let v = 0.05;
+    let t_p = tau(v);
+    let exact_t = -t_p * (1.0 - 10e-6 / (2.0 * v * t_p)).ln();
+    let exact_u = 2.0 * v * (-exact_t / t_p).exp();
+    let rows = [
+        [4.25e-5, 5e-5, 5e-5, v, 0.0, 0.0, D],
+        [5.75e-5, 5e-5, 5e-5, -v, 0.0, 0.0, D],
+    ];
+    let contact_at = |dt: f64| {
+        let dir = tempfile::tempdir().unwrap();
+        let extra = format!(
+            "[run]\ndt_s = {dt:e}\nend_time_s = {:e}\n[collision]\nagglomeration = false\n",
+            dt * (1.0 + (4.0 * t_p / dt).ceil())
+        );
+        let r = run_case(&state_case(dir.path(), &rows, 1e-4, &extra), 1);
+        assert_eq!(r.sim.events.len(), 1, "dt {dt}");
+        (r.sim.events[0].time, r.sim.events[0].normal_velocity)
+    };
+    // The fine step re-evaluates the slip correction every step, the long
+    // one holds it from the start: they differ by less than that correction
+    // (under 1 % at this slip Reynolds number of 0.02).
+    let (t_fine, u_fine) = contact_at(t_p / 64.0);
+    for dt in [1.12 * t_p, 3.0 * t_p] {
+        let (t, u) = contact_at(dt);
+        assert!(
+            (t / exact_t - 1.0).abs() < 1e-6,
+            "dt {dt}: contact at {t}, exact {exact_t}"
+        );
+        assert!(
+            (u / exact_u - 1.0).abs() < 1e-6,
+            "dt {dt}: speed {u}, exact {exact_u}"
+        );
+        assert!(
+            (t / t_fine - 1.0).abs() < 0.01,
+            "dt {dt}: {t} against {t_fine} at tau_p/64"
+        );
+        assert!(
+            (u / u_fine - 1.0).abs() < 0.01,
+            "dt {dt}: {u} against {u_fine} at tau_p/64"
+        );
+    }
+}
+
+#[test]
+fn the_step_limit_is_the_flows() {
+    // The baseline (T_L = 0.131 s, tau_eta = 0.0219 s, tau_p = 1.8e-4 s).
+    let warned = |o: &[&str]| -> Vec<String> {
+        let c = case("cases/paper/baseline.toml", o);
+        sootpath::run::resolve(&c).unwrap().warnings
+    };
+    // Eleven and five tau_p: no warning.
+    let long = "run.end_time_s=0.1";
+    assert!(warned(&["run.dt_s=2e-3", long]).is_empty());
+    assert!(warned(&["run.dt_s=1e-3", long, "motion.model=\"correlated\""]).is_empty());
+    // Past 0.05 T_L under langevin, past 0.05 tau_eta under correlated.
+    let w = warned(&["run.dt_s=1e-2", long]);
+    assert!(w.iter().any(|w| w.contains("0.05 T_L")), "{w:?}");
+    let w = warned(&["run.dt_s=1.25e-3", long, "motion.model=\"correlated\""]);
+    assert!(w.iter().any(|w| w.contains("0.05 tau_eta")), "{w:?}");
 }

@@ -1,11 +1,13 @@
 //! The broad and narrow phase of trajectory detection (docs/model.md section 5):
-//! every pair that can touch within the step, found through the cell list and
-//! tested by exact swept-sphere intersection, and the re-test of a particle
-//! whose path changed during the step.
+//! every pair that can touch within the step, found through the cell list,
+//! ruled out by the swept-sphere test of the secants widened by the paths'
+//! bows, and otherwise resolved on the exact curved paths
+//! (`curved_contact`); and the re-test of a particle whose path changed
+//! during the step.
 
 use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
-use crate::collision::detection::swept_contact;
+use crate::collision::curved_contact::{first_contact, within_reach, Mover};
 use crate::fluid::path::Path;
 use crate::periodic::{nearest_image, PeriodicBox, Vec3};
 use crate::storage::PASS_CHUNK;
@@ -104,6 +106,27 @@ fn reach(d: f64, e: f64, margin: f64) -> f32 {
     ((0.5 * d + e) * (1.0 + 1e-5) + margin) as f32
 }
 
+/// What a path does not store of a particle's motion, by storage slot: its
+/// velocity at the start of its path, fluid velocity seen and relaxation
+/// time.
+#[derive(Debug, Clone, Copy)]
+pub struct Motion<'a> {
+    pub vel: &'a [Vec3],
+    pub us: &'a [Vec3],
+    pub tau: &'a [f64],
+}
+
+impl Motion<'_> {
+    fn mover(&self, k: usize, path: &Path) -> Mover {
+        Mover {
+            path: *path,
+            v0: self.vel[k],
+            us: self.us[k],
+            tau: self.tau[k],
+        }
+    }
+}
+
 /// The pair search's scratch, reused every step.
 #[derive(Debug)]
 pub struct PairSearch {
@@ -197,13 +220,15 @@ impl PairSearch {
     /// parallel over fixed chunks of cells. The inner loops read, in cell
     /// order for cache locality, only a position and a reach (radius plus step
     /// displacement): pairs farther apart than their reaches cannot touch, which
-    /// rejects almost all of them before the swept-sphere test.
+    /// rejects almost all of them before the swept-sphere test. `motion`
+    /// gives each particle's motion on its exact path (`Motion`).
     #[allow(clippy::too_many_arguments)]
     pub fn find(
         &mut self,
         pos: &[Vec3],
         diameter: &[f64],
         paths: &[Path],
+        motion: Motion,
         grid: &CellGrid,
         bx: &PeriodicBox,
         dt: f64,
@@ -218,12 +243,20 @@ impl PairSearch {
             .all(|(k, &i)| i as usize == k));
         self.reaches.fill(pos, diameter, &self.extent, bx.edge);
         let reaches = &self.reaches;
-        // Slots a and b, b's position seen from a's cell: r from a to b.
+        // Slots a and b, b's position seen from a's cell: r from a to b. The
+        // secants widened by the bows rule out almost every pair; the rest
+        // are resolved on the curves.
         let test = |a: usize, b: usize, r: Vec3, out: &mut Vec<Candidate>| {
-            let w = paths[b].disp - paths[a].disp;
-            if let Some(s) = swept_contact(&r, &w, 0.5 * (diameter[a] + diameter[b])) {
+            let (pa, pb) = (&paths[a], &paths[b]);
+            let contact = 0.5 * (diameter[a] + diameter[b]);
+            let w = pb.disp - pa.disp;
+            if within_reach(&r, &w, contact + pa.bow + pb.bow).is_none() {
+                return;
+            }
+            let (ma, mb) = (motion.mover(a, pa), motion.mover(b, pb));
+            if let Some(t) = first_contact(r, &ma, &mb, contact, 0.0, dt) {
                 out.push(Candidate {
-                    t: s * dt,
+                    t,
                     i: a.min(b) as u32,
                     j: a.max(b) as u32,
                     vi: 0,
@@ -311,16 +344,16 @@ impl PairSearch {
         pos: &[Vec3],
         diameter: &[f64],
         paths: &[Path],
+        motion: Motion,
         alive: &[bool],
         grid: &CellGrid,
         bx: &PeriodicBox,
         queue: &mut ContactQueue,
     ) {
-        let pa = paths[a];
+        let ma = motion.mover(a, &paths[a]);
         let ext_a = self.extent[a];
         let reach = ext_a + self.ext_max + 0.5 * (diameter[a] + self.d_max);
         let layers = (reach / grid.cell_edge()).ceil() as usize;
-        let (oa, wa) = (pa.offset_at(t, dt), pa.remaining_from(t, dt));
         let reaches = &self.reaches;
         let edge = bx.edge as f32;
         // Storage is in the grid's cell order (the step sorts it before the
@@ -332,11 +365,9 @@ impl PairSearch {
             }
             let home = bx.min_image(&pos[a], &pos[j]);
             let contact = 0.5 * (diameter[a] + diameter[j]);
-            let q = paths[j];
-            let r = home + q.offset_at(t, dt) - oa;
-            let w = q.remaining_from(t, dt) - wa;
-            if let Some(s) = swept_contact(&r, &w, contact) {
-                queue.push(t + s * (dt - t), a, j);
+            let mj = motion.mover(j, &paths[j]);
+            if let Some(tc) = first_contact(home, &ma, &mj, contact, t, dt) {
+                queue.push(tc, a, j);
             }
         });
     }

@@ -1,6 +1,9 @@
 //! The exact particle response over a step (docs/model.md section 4) for a fluid
 //! velocity seen that is constant over the step. Within a step a particle
-//! moves along the straight segment between its end points.
+//! follows the exact curve x(t) = x0 + u_s s + (v0 - u_s) tau (1 - e^{-s/tau}),
+//! s = t - t0; contact detection (collision::curved_contact) brackets contacts
+//! with the straight segment between end points (the secant), widened by how
+//! far the curve bows away from it, and refines them on the curve itself.
 
 use crate::periodic::Vec3;
 
@@ -17,6 +20,25 @@ pub struct Path {
     pub disp: Vec3,
     /// exp(-(dt - t0)/tau): how much of v0 - u_s is left at the end of the step.
     pub decay: f64,
+    /// Largest distance of the curve from the secant `off0 -> off0 + disp`, m.
+    pub bow: f64,
+}
+
+/// The largest distance, over a span of L relaxation times, between the curve
+/// (1 - e^{-fL}) and its chord f (1 - e^{-L}), f in [0, 1]: the bow of an
+/// exact path, in units of |v0 - u_s| tau. Below L = 1 the bound L^2/8 of the
+/// curvature (|x''| <= |v0 - u_s|/tau) is used: it is within 1.6x of the exact
+/// value there and needs no logarithm; above it the exact maximum at
+/// e^{-fL} = E/L, E = 1 - e^{-L}: 1 - E/L - E ln(L/E)/L.
+pub fn bow_factor(l: f64) -> f64 {
+    if l < 1.0 {
+        0.125 * l * l
+    } else if l.is_finite() {
+        let e = -(-l).exp_m1();
+        1.0 - e / l - e * (l / e).ln() / l
+    } else {
+        1.0
+    }
 }
 
 impl Path {
@@ -25,39 +47,36 @@ impl Path {
     /// relaxation time `tau` (s; infinite for ballistic motion).
     pub fn start(t0: f64, off0: Vec3, v0: Vec3, us: Vec3, tau: f64, dt: f64) -> Path {
         let span = dt - t0;
-        let (disp, decay) = if tau.is_infinite() {
-            (v0 * span, 1.0)
+        let (disp, decay, bow) = if tau.is_infinite() {
+            (v0 * span, 1.0, 0.0)
         } else {
             // x(n+1) - x(n) = u_s dt + (v(n) - u_s) tau_p (1 - exp(-dt/tau_p))
             let em1 = (-span / tau).exp_m1();
-            (us * span + (v0 - us) * (-tau * em1), 1.0 + em1)
+            let bow = (v0 - us).norm() * tau * bow_factor(span / tau);
+            (us * span + (v0 - us) * (-tau * em1), 1.0 + em1, bow)
         };
         Path {
             t0,
             off0,
             disp,
             decay,
+            bow,
         }
     }
 
-    /// Fraction of the remaining path covered at time t.
-    fn fraction(&self, t: f64, dt: f64) -> f64 {
-        let span = dt - self.t0;
-        if span > 0.0 {
-            (t - self.t0) / span
-        } else {
-            0.0
+    /// Offset from the start-of-step position at time t (t0 <= t <= dt), on
+    /// the exact curve, and e^{-(t - t0)/tau}, how much of v0 - u_s is left
+    /// then. At t = dt the offset is the end point `off0 + disp` to the bit.
+    pub fn offset_at(&self, t: f64, dt: f64, v0: Vec3, us: Vec3, tau: f64) -> (Vec3, f64) {
+        if t >= dt {
+            return (self.off0 + self.disp, self.decay);
         }
-    }
-
-    /// Offset from the start-of-step position at time t (on the segment).
-    pub fn offset_at(&self, t: f64, dt: f64) -> Vec3 {
-        self.off0 + self.disp * self.fraction(t, dt)
-    }
-
-    /// Displacement from time t to the end of the step.
-    pub fn remaining_from(&self, t: f64, dt: f64) -> Vec3 {
-        self.disp * (1.0 - self.fraction(t, dt))
+        let s = t - self.t0;
+        if tau.is_infinite() {
+            return (self.off0 + v0 * s, 1.0);
+        }
+        let em1 = (-s / tau).exp_m1();
+        (self.off0 + (us * s + (v0 - us) * (-tau * em1)), 1.0 + em1)
     }
 
     /// The particle's own velocity at time t, for velocity `v0` at `t0`:
@@ -75,9 +94,10 @@ impl Path {
         us + (v0 - us) * self.decay
     }
 
-    /// Largest distance of the path from the start-of-step position.
+    /// A bound on the largest distance of the path from the start-of-step
+    /// position: the farther end of the secant plus the bow.
     pub fn extent(&self) -> f64 {
-        self.off0.norm().max((self.off0 + self.disp).norm())
+        self.off0.norm().max((self.off0 + self.disp).norm()) + self.bow
     }
 }
 
@@ -108,6 +128,38 @@ mod tests {
             dt,
         );
         assert!((second.off0 + second.disp - p.disp).norm() < 1e-15);
+    }
+
+    #[test]
+    fn the_bow_bounds_the_curve_from_its_secant_and_is_exact_past_one_tau() {
+        let (v0, us) = (Vec3::new(0.3, -0.1, 0.2), Vec3::new(-0.05, 0.02, 0.0));
+        let tau = 1e-4;
+        for l in [0.01, 0.3, 0.99, 1.0, 2.0, 5.6, 40.0] {
+            let dt = l * tau;
+            let p = Path::start(0.0, Vec3::zeros(), v0, us, tau, dt);
+            let n = 20_000;
+            let largest = (0..=n)
+                .map(|k| {
+                    let t = dt * k as f64 / n as f64;
+                    let x = p.offset_at(t, dt, v0, us, tau).0;
+                    (x - p.disp * (t / dt)).norm()
+                })
+                .fold(0.0, f64::max);
+            assert!(
+                largest <= p.bow * (1.0 + 1e-12),
+                "L {l}: {largest} > {}",
+                p.bow
+            );
+            let tight = if l < 1.0 { 1.6 } else { 1.0 + 1e-6 };
+            assert!(
+                p.bow <= largest * tight,
+                "L {l}: bow {} against {largest}",
+                p.bow
+            );
+            // The curve's end is the path's end, to the bit.
+            assert_eq!(p.offset_at(dt, dt, v0, us, tau).0, p.disp);
+            assert!((p.offset_at(dt * (1.0 - 1e-15), dt, v0, us, tau).0 - p.disp).norm() < 1e-15);
+        }
     }
 
     #[test]

@@ -1,0 +1,269 @@
+//! The first contact of two particles on their exact paths within a step
+//! (docs/model.md section 5). Each particle follows the exponential response
+//! to a fluid velocity seen that is constant over the step, so the pair's
+//! separation is a smooth curve, not a straight line. The contact is found by
+//! bracketing: over an interval of the step, the separation stays within
+//! `dev` (the sum of the two paths' bows from their chords) of the chord
+//! between its end values, so a chord that stays farther than R + dev rules
+//! the interval out, and a chord that comes nearer narrows it to where the
+//! chord first reaches R + dev; the rest is split in halves, each with a bow
+//! a quarter as large, until the bow is below 1e-9 of R and the chord's own
+//! root is the contact. Contact time and speed are then those of the exact
+//! paths whatever dt / tau_p, and no contact is missed that the curves make
+//! by more than that tolerance.
+
+use crate::collision::detection::swept_contact;
+use crate::fluid::path::{bow_factor, Path};
+use crate::periodic::Vec3;
+
+/// The bracketing ends where the bow is below this fraction of the contact
+/// distance: the chord is then the curve to well below round-off of any
+/// quantity an outcome reads.
+const TOLERANCE: f64 = 1e-9;
+
+/// At most this many intervals are pending at once: each split adds one,
+/// and the bow falls fourfold per split, so some 20 levels reach the
+/// tolerance from any bow a step allows.
+const DEPTH: usize = 64;
+
+/// A particle's motion over the rest of a step: its path, and its velocity
+/// at the start of the path, fluid velocity seen and relaxation time, which
+/// the path does not store.
+#[derive(Debug, Clone, Copy)]
+pub struct Mover {
+    pub path: Path,
+    pub v0: Vec3,
+    pub us: Vec3,
+    pub tau: f64,
+}
+
+impl Mover {
+    /// Offset from the start-of-step position at time t, and how much of
+    /// v0 - u_s is left then.
+    fn at(&self, t: f64, dt: f64) -> (Vec3, f64) {
+        self.path.offset_at(t, dt, self.v0, self.us, self.tau)
+    }
+
+    /// The bow of the curve from its chord over an interval of length h that
+    /// starts when `left` of v0 - u_s is left.
+    fn bow(&self, left: f64, h: f64) -> f64 {
+        if self.tau.is_infinite() {
+            0.0
+        } else {
+            (self.v0 - self.us).norm() * left * self.tau * bow_factor(h / self.tau)
+        }
+    }
+}
+
+/// Earliest fraction s in [0, 1] at which the chord from `r` to `r + w` comes
+/// within `reach`, approaching or not (a chord that starts within reach may
+/// hide a curve that dips in, so it counts at s = 0).
+pub fn within_reach(r: &Vec3, w: &Vec3, reach: f64) -> Option<f64> {
+    let c = r.norm_squared() - reach * reach;
+    if c <= 0.0 {
+        return Some(0.0);
+    }
+    let rw = r.dot(w);
+    let a = w.norm_squared();
+    let disc = rw * rw - a * c;
+    if (rw >= 0.0) | (disc < 0.0) {
+        return None;
+    }
+    let s = c / (-rw + disc.sqrt());
+    (s <= 1.0).then_some(s)
+}
+
+/// The pair's separation (from p to q) and how much of each particle's
+/// v0 - u_s is left, at one time of the step.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    t: f64,
+    r: Vec3,
+    left_p: f64,
+    left_q: f64,
+}
+
+fn point(t: f64, r0: &Vec3, p: &Mover, q: &Mover, dt: f64) -> Point {
+    let (xp, left_p) = p.at(t, dt);
+    let (xq, left_q) = q.at(t, dt);
+    Point {
+        t,
+        r: r0 + xq - xp,
+        left_p,
+        left_q,
+    }
+}
+
+/// The first time in [from, dt] at which particles p and q, whose
+/// start-of-step positions are `r0` apart (from p to q, minimum image),
+/// come into contact at centre distance `contact` while approaching. A pair
+/// that already touches at `from` collides then if it approaches, and not in
+/// this span if it separates (it is in an encounter that began earlier).
+pub fn first_contact(
+    r0: Vec3,
+    p: &Mover,
+    q: &Mover,
+    contact: f64,
+    from: f64,
+    dt: f64,
+) -> Option<f64> {
+    let mut start = point(from, &r0, p, q, dt);
+    if start.r.norm_squared() <= contact * contact {
+        let vp = p.path.velocity_at(from, p.v0, p.us, p.tau);
+        let vq = q.path.velocity_at(from, q.v0, q.us, q.tau);
+        return (start.r.dot(&(vq - vp)) < 0.0).then_some(from);
+    }
+    let tol = TOLERANCE * contact;
+    // Pending interval ends, latest at the bottom; the current interval runs
+    // from `start` to the top one.
+    let mut ends = [start; DEPTH];
+    ends[0] = point(dt, &r0, p, q, dt);
+    let mut pending = 1;
+    while pending > 0 {
+        let end = ends[pending - 1];
+        let h = end.t - start.t;
+        let dev = p.bow(start.left_p, h) + q.bow(start.left_q, h);
+        let w = end.r - start.r;
+        if dev <= tol || pending == DEPTH || h <= 0.0 {
+            // The chord is the curve: its own root, if any, is the contact.
+            if let Some(s) = swept_contact(&start.r, &w, contact) {
+                return Some(start.t + s * h);
+            }
+        } else if let Some(s) = within_reach(&start.r, &w, contact + dev) {
+            // No contact before the chord first comes within R + dev; from
+            // there, halve the rest and look at its first half first.
+            if s > 0.0 {
+                start = point(start.t + s * h, &r0, p, q, dt);
+            }
+            let mid = 0.5 * (start.t + end.t);
+            ends[pending] = point(mid, &r0, p, q, dt);
+            pending += 1;
+            continue;
+        }
+        // Nothing in this interval: the next one starts where it ended.
+        start = end;
+        pending -= 1;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mover(v0: Vec3, us: Vec3, tau: f64, dt: f64) -> Mover {
+        Mover {
+            path: Path::start(0.0, Vec3::zeros(), v0, us, tau, dt),
+            v0,
+            us,
+            tau,
+        }
+    }
+
+    /// The separation of a head-on pair in still fluid, each at speed v
+    /// towards the other at t = 0: gap(t) = g0 - 2 v tau (1 - e^{-t/tau}).
+    #[test]
+    fn head_on_pair_in_still_fluid_meets_at_the_exact_time() {
+        let (tau, v, contact): (f64, f64, f64) = (1.8e-4, 0.05, 5e-6);
+        let g0: f64 = 15e-6;
+        // The pair reaches contact at t = -tau ln(1 - (g0 - R)/(2 v tau)).
+        let exact = -tau * (1.0 - (g0 - contact) / (2.0 * v * tau)).ln();
+        for dt in [2e-5, 1e-4, 2e-4, 1e-3, 1e-2] {
+            let p = mover(Vec3::new(v, 0.0, 0.0), Vec3::zeros(), tau, dt);
+            let q = mover(Vec3::new(-v, 0.0, 0.0), Vec3::zeros(), tau, dt);
+            let t = first_contact(Vec3::new(g0, 0.0, 0.0), &p, &q, contact, 0.0, dt);
+            if dt < exact {
+                assert_eq!(t, None, "dt {dt}");
+            } else {
+                let t = t.unwrap();
+                assert!(
+                    (t - exact).abs() < 1e-9 * exact,
+                    "dt {dt}: {t} against {exact}"
+                );
+            }
+        }
+        // Too far apart ever to meet: 2 v tau = 18 um of approach at most.
+        let dt = 1e-2;
+        let p = mover(Vec3::new(v, 0.0, 0.0), Vec3::zeros(), tau, dt);
+        let q = mover(Vec3::new(-v, 0.0, 0.0), Vec3::zeros(), tau, dt);
+        assert_eq!(
+            first_contact(Vec3::new(23.1e-6, 0.0, 0.0), &p, &q, contact, 0.0, dt),
+            None
+        );
+    }
+
+    /// A grazing pair: one particle moves across the other's path and turns
+    /// back with the fluid. The secant of the step misses, the curve does
+    /// not; found against a brute-force scan of the curves.
+    #[test]
+    fn curved_paths_find_what_the_secant_misses_and_agree_with_a_scan() {
+        let tau = 1e-4;
+        let dt = 5e-4;
+        let contact = 5e-6;
+        let mut found = 0;
+        for k in 0..200 {
+            let f = k as f64 / 200.0;
+            // p shoots in +y then is carried back along -y by the fluid.
+            let p = mover(
+                Vec3::new(0.0, 0.2, 0.0),
+                Vec3::new(0.0, -0.02 - 0.01 * f, 0.0),
+                tau,
+                dt,
+            );
+            let q = mover(Vec3::zeros(), Vec3::zeros(), f64::INFINITY, dt);
+            let r0 = Vec3::new(4e-6 * f, 18e-6, 0.0);
+            let got = first_contact(r0, &p, &q, contact, 0.0, dt);
+            // Brute force: the first sample of the curve within contact.
+            let n = 200_000;
+            let scan = (0..=n).map(|i| dt * i as f64 / n as f64).find(|&t| {
+                let (xp, _) = p.at(t, dt);
+                (r0 - xp).norm() <= contact
+            });
+            match (got, scan) {
+                (Some(t), Some(ts)) => {
+                    found += 1;
+                    assert!(
+                        (t - ts).abs() <= dt / n as f64 * 1.01,
+                        "k {k}: {t} against {ts}"
+                    );
+                    let (xp, _) = p.at(t, dt);
+                    assert!(((r0 - xp).norm() - contact).abs() < 1e-8 * contact);
+                }
+                (None, None) => {}
+                // A graze closer than a scan step may be found by one only.
+                (a, b) => {
+                    let t = a.or(b).unwrap();
+                    let (xp, _) = p.at(t, dt);
+                    assert!(
+                        (r0 - xp).norm() > contact * (1.0 - 1e-6),
+                        "k {k}: {a:?} {b:?}"
+                    );
+                }
+            }
+        }
+        assert!(found > 50, "{found}");
+        // The secant of the step alone would miss this one: p ends below q.
+        let p = mover(
+            Vec3::new(0.0, 0.2, 0.0),
+            Vec3::new(0.0, -0.02, 0.0),
+            tau,
+            dt,
+        );
+        let q = mover(Vec3::zeros(), Vec3::zeros(), f64::INFINITY, dt);
+        let r0 = Vec3::new(0.0, 18e-6, 0.0);
+        let w = q.path.disp - p.path.disp;
+        assert_eq!(swept_contact(&r0, &w, contact), None);
+        assert!(first_contact(r0, &p, &q, contact, 0.0, dt).is_some());
+    }
+
+    #[test]
+    fn touching_pairs_collide_at_once_only_when_approaching() {
+        let dt = 1e-4;
+        let tau = 1e-4;
+        let p = mover(Vec3::new(0.01, 0.0, 0.0), Vec3::zeros(), tau, dt);
+        let q = mover(Vec3::zeros(), Vec3::zeros(), tau, dt);
+        let r0 = Vec3::new(4.9e-6, 0.0, 0.0);
+        assert_eq!(first_contact(r0, &p, &q, 5e-6, 0.0, dt), Some(0.0));
+        assert_eq!(first_contact(-r0, &p, &q, 5e-6, 0.0, dt), None);
+    }
+}
