@@ -256,6 +256,47 @@ mod tests {
         assert!(first_contact(r0, &p, &q, contact, 0.0, dt).is_some());
     }
 
+    /// Random pairs, both particles inertial, steps from 0.1 to 20 tau_p:
+    /// every contact a fine scan of the curves finds is found no later, at a
+    /// moment when the curves are at contact distance, and every contact
+    /// found is a real one.
+    #[test]
+    fn random_pairs_agree_with_a_scan_of_the_curves() {
+        use rand::Rng;
+        let mut rng = crate::rng::stream(7, crate::rng::Purpose::Placement, 0, 0);
+        let contact = 5e-6;
+        let mut hits = 0;
+        for k in 0..1500 {
+            let tau_p = rng.gen_range(5e-5..5e-4);
+            let tau_q = rng.gen_range(5e-5..5e-4);
+            let dt = tau_p * rng.gen_range(0.1..20.0);
+            let mut vec = |scale: f64| {
+                Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
+                    * scale
+            };
+            let p = mover(vec(0.1), vec(0.05), tau_p, dt);
+            let q = mover(vec(0.1), vec(0.05), tau_q, dt);
+            let r0 = vec(12e-6);
+            if r0.norm() <= contact {
+                continue;
+            }
+            let got = first_contact(r0, &p, &q, contact, 0.0, dt);
+            let n = 4000;
+            let h = dt / n as f64;
+            let dist = |t: f64| (r0 + q.at(t, dt).0 - p.at(t, dt).0).norm();
+            let scan = (0..=n).map(|i| i as f64 * h).find(|&t| dist(t) <= contact * (1.0 - 1e-6));
+            if let Some(t) = got {
+                hits += 1;
+                assert!((dist(t) / contact - 1.0).abs() < 1e-7, "k {k}: {} at {t}", dist(t));
+            }
+            if let Some(ts) = scan {
+                let t = got.unwrap_or_else(|| panic!("k {k}: missed a contact at {ts}"));
+                assert!(t <= ts, "k {k}: found at {t}, the scan at {ts}");
+            }
+        }
+        assert!(hits > 50, "{hits}");
+    }
+
     #[test]
     fn touching_pairs_collide_at_once_only_when_approaching() {
         let dt = 1e-4;

@@ -1,0 +1,109 @@
+"""Runs the dt ladders of run.sh and prints the comparison table (Markdown).
+
+Arguments: the sootpath binary, the baseline case, a work folder, seeds per dt.
+Standard errors: of the mean over a dt's seeds, floored at the Poisson (counts)
+or binomial (f_a/f_c) error of the pooled count, so that a few seeds that
+happen to agree closely do not make the test stricter than the counting noise.
+"""
+import json
+import math
+import subprocess
+import sys
+import time
+
+binary, case, work, seeds = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+
+correlated = ['motion.model="correlated"']
+hot = ["gas.temperature_k=773.15", "gas.velocity_m_s=4.0", "particles.diameter_m=3e-6"]
+# name, overrides, end time (s), the dt ladder (s), largest to smallest
+POINTS = [
+    ("baseline correlated, 5 um", correlated, 0.1, [2e-3, 1e-3, 5e-4, 2.5e-4]),
+    ("baseline correlated, tracers", correlated + ["motion.tracer=true"], 0.1, [2e-3, 1e-3, 5e-4, 2.5e-4]),
+    ("baseline langevin, 5 um", [], 1e-3, [5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
+    ("500 C 4 m/s correlated, 3 um", correlated + hot, 0.3, [1.5e-3, 7.5e-4, 3.75e-4]),
+    ("500 C 4 m/s langevin, 3 um", hot, 1e-3, [5e-4, 2.5e-4, 1.25e-4, 5e-6]),
+]
+
+
+def run(overrides, end, dt, seed, tag):
+    out = f"{work}/{tag}"
+    cmd = [binary, "run", case, "--out", out, "--seed", str(seed), "--quiet",
+           "--set", f"run.dt_s={dt!r}", "--set", f"run.end_time_s={end!r}",
+           "--set", f"output.interval_s={end!r}", "--set", "output.write_events=false"]
+    for o in overrides:
+        cmd += ["--set", o]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    with open(f"{out}/summary.json") as f:
+        s = json.load(f)
+    subprocess.run(["rm", "-rf", out], check=True)
+    return s
+
+
+def mean_se(xs, floor):
+    m = sum(xs) / len(xs)
+    var = sum((x - m) ** 2 for x in xs) / (len(xs) - 1) if len(xs) > 1 else 0.0
+    return m, max(math.sqrt(var / len(xs)), floor)
+
+
+def stats(runs):
+    """Mean per run and standard error of collisions, agglomerations, f_a/f_c."""
+    n = len(runs)
+    c = [r["counts"]["collisions"] for r in runs]
+    a = [r["counts"]["agglomerations"] for r in runs]
+    out = {
+        "collisions": mean_se(c, math.sqrt(sum(c)) / n),
+        "agglomerations": mean_se(a, math.sqrt(sum(a)) / n),
+    }
+    ratios = [x / y for x, y in zip(a, c) if y > 0]
+    if ratios and sum(c) > 0:
+        p = sum(a) / sum(c)
+        out["f_a/f_c"] = mean_se(ratios, math.sqrt(max(p * (1 - p), 0.25 / sum(c)) / sum(c)))
+    return out
+
+
+start = time.time()
+print("# dt convergence: collisions, agglomerations and f_a/f_c at dt and dt/2\n")
+print(f"{seeds} seeds per dt (each dt its own seeds); mean per run +- standard error; "
+      "PASS when |difference| <= 2 standard errors of the difference.\n")
+verdicts = []
+seed_base = 1
+for name, overrides, end, ladder in POINTS:
+    rows = []
+    for k, dt in enumerate(ladder):
+        runs = [run(overrides, end, dt, seed_base + s, f"r{s}") for s in range(seeds)]
+        seed_base += seeds
+        rows.append((dt, stats(runs), runs[0]))
+    s0 = rows[0][2]
+    t = s0["turbulence"]
+    tau_p = s0["stokes"]["relaxation_time_s"]
+    print(f"## {name}\n")
+    print(f"end time {end} s; tau_p = {tau_p:.3e} s, tau_eta = {t['kolmogorov_time_s']:.3e} s, "
+          f"T_L = {t['lagrangian_time_s']:.3e} s; overrides: `{' '.join(overrides) or '(none)'}`\n")
+    print("| dt (s) | dt/tau_p | dt/tau_eta | collisions | agglomerations | f_a/f_c | vs next dt |")
+    print("|---|---|---|---|---|---|---|")
+    for k, (dt, st, _) in enumerate(rows):
+        cells = []
+        for key in ["collisions", "agglomerations", "f_a/f_c"]:
+            if key in st:
+                m, se = st[key]
+                cells.append(f"{m:.4g} +- {se:.2g}")
+            else:
+                cells.append("(no collision)")
+        verdict = ""
+        if k + 1 < len(rows):
+            nxt = rows[k + 1][1]
+            bad = []
+            for key in ["collisions", "agglomerations", "f_a/f_c"]:
+                if key in st and key in nxt:
+                    (m1, s1), (m2, s2) = st[key], nxt[key]
+                    z = abs(m1 - m2) / math.hypot(s1, s2) if s1 or s2 else 0.0
+                    if z > 2.0:
+                        bad.append(f"{key} {z:.1f} se")
+            verdict = "FAIL: " + ", ".join(bad) if bad else "PASS"
+            verdicts.append(verdict)
+        print(f"| {dt:g} | {dt / tau_p:.3g} | {dt / t['kolmogorov_time_s']:.3g} | "
+              + " | ".join(cells) + f" | {verdict} |")
+    print()
+passed = sum(v == "PASS" for v in verdicts)
+print(f"{passed} of {len(verdicts)} comparisons PASS; {time.time() - start:.0f} s wall "
+      f"(`validation/dt-convergence/run.sh --seeds {seeds}`).")
