@@ -3,7 +3,9 @@
 
 use crate::collision::outcome::Material;
 use crate::fluid::ballistic::Ballistic;
-use crate::fluid::box_acceleration::{acceleration_rms, BoxAcceleration, SecondOrder};
+use crate::fluid::box_acceleration::{
+    acceleration_rms, damping_ratio, time_scales, BoxAcceleration, SecondOrder,
+};
 use crate::fluid::correlated::{Correlated, FieldReport, FieldSpec};
 use crate::fluid::langevin::Langevin;
 use crate::fluid::{Drag, FluidModel};
@@ -302,13 +304,28 @@ fn correlated_model(
     let accel = match (m.box_acceleration, m.box_acceleration_m_s2) {
         (false, _) => BoxAcceleration::Off,
         (true, Some(a)) => BoxAcceleration::Fixed(Vec3::new(a[0], a[1], a[2])),
-        (true, None) => BoxAcceleration::Process(SecondOrder::new(
-            turbulence.u_rms_m_s,
-            turbulence.lagrangian_time_s,
-            acceleration_rms(turbulence.u_rms_m_s, nu, eps),
-            dt,
-            case.run.seed,
-        )),
+        (true, None) => {
+            let (u, t_l) = (turbulence.u_rms_m_s, turbulence.lagrangian_time_s);
+            let s_a = acceleration_rms(u, nu, eps);
+            let zeta = damping_ratio(u, t_l, s_a);
+            if zeta < 1.0 {
+                warnings.push(format!(
+                    "motion.model = \"correlated\": the box acceleration cannot have both the integral time \
+                     T_L = {t_l:.4e} s and the acceleration rms s_a = {s_a:.4e} m/s^2 without a negative lobe \
+                     in its velocity autocorrelation (T_L s_a / (2 u') = {zeta:.3} < 1); it keeps u' and s_a \
+                     and is critically damped, with time scales u'/s_a = {:.4e} s and an integral time \
+                     2 u'/s_a = {:.4e} s (docs/correlated.md section 4)",
+                    u / s_a,
+                    2.0 * u / s_a
+                ));
+            }
+            BoxAcceleration::Process(SecondOrder::new(
+                u,
+                time_scales(u, t_l, s_a),
+                dt,
+                case.run.seed,
+            ))
+        }
     };
     let spec = FieldSpec {
         edge_m: edge,

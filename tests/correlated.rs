@@ -195,3 +195,27 @@ fn correlated_runs_do_not_depend_on_thread_count() {
     let moved = a.sim.particles.vel.iter().map(|v| v.norm()).sum::<f64>();
     assert!(moved > 0.0);
 }
+
+#[test]
+fn box_acceleration_is_critically_damped_where_t_l_and_s_a_cannot_both_hold() {
+    // 2 m/s at 500 C: T_L s_a/(2u') = 0.516 < 1, so the box process keeps
+    // s_a and takes the integral time 2u'/s_a = 0.20715 s instead of
+    // T_L = 0.10684 s, and says so; at 3 m/s and 20 C (1.153) both hold.
+    let w = |extra: &str| {
+        let c = case(BASELINE, &["motion.model=\"correlated\"", extra]);
+        resolve(&c).unwrap().warnings
+    };
+    let hot = w("gas.temperature_k=773.15");
+    assert!(
+        hot.iter().any(|s| s.contains("critically damped")
+            && s.contains("= 0.516 < 1")
+            && s.contains("T_L = 1.0684e-1 s")
+            && s.contains("2 u'/s_a = 2.0715e-1 s")),
+        "{hot:?}"
+    );
+    let fast = w("gas.velocity_m_s=3.0");
+    assert!(
+        !fast.iter().any(|s| s.contains("critically damped")),
+        "{fast:?}"
+    );
+}

@@ -4,14 +4,21 @@
 //! proportion to tau_p: dv/dt = (u_f - v)/tau_p - a_b. That separates particles
 //! of different sizes and leaves equal ones together.
 //!
-//! Each component is a second-order (Sawford 1991 type) process:
-//! dU = a dt, da = -alpha a dt - beta U dt + (2 alpha beta u'^2)^1/2 dW, with
-//! beta = s_a^2/u'^2 and alpha = beta T_L, so U has variance u'^2 and integral
-//! time T_L, and a has variance s_a^2 = a0 (eps^3/nu)^1/2 with Ayala, Rosa &
-//! Wang's (2008) a0. The white noise enters da, so a itself is continuous:
-//! an OU sweep velocity instead would have a white-noise derivative and
-//! unphysical accelerations (docs/correlated.md section 4). The process is
-//! advanced by its exact discrete law and starts from its stationary law.
+//! Each component is Sawford's (1991) second-order process with two real time
+//! scales T_1 >= T_2: dU = a dt,
+//! da = -(1/T_1 + 1/T_2) a dt - U/(T_1 T_2) dt + (2 u'^2 (1/T_1 + 1/T_2)/(T_1 T_2))^1/2 dW.
+//! U has variance u'^2, a has variance u'^2/(T_1 T_2), and U's autocorrelation
+//! R(tau) = [T_1 e^{-tau/T_1} - T_2 e^{-tau/T_2}]/(T_1 - T_2) is positive
+//! with integral T_1 + T_2. The run asks for integral T_L and acceleration
+//! variance s_a^2 = a0 (eps^3/nu)^1/2 with Ayala, Rosa & Wang's (2008) a0;
+//! both hold only where T_L s_a/u' >= 2 (`time_scales`). Below that no real
+//! pair exists (the same constraints on one oscillator would give R a
+//! negative lobe), and the process keeps u' and s_a, the acceleration the
+//! particles feel, in the critically damped limit T_1 = T_2 = u'/s_a, whose
+//! integral time 2u'/s_a exceeds T_L. The white noise enters da, so a itself
+//! is continuous: an OU sweep velocity instead would have a white-noise
+//! derivative and unphysical accelerations. The process is advanced by its
+//! exact discrete law and starts from its stationary law.
 
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
@@ -33,6 +40,31 @@ pub fn acceleration_rms(u_rms: f64, nu: f64, epsilon: f64) -> f64 {
     (a0 * (epsilon.powi(3) / nu).sqrt()).sqrt()
 }
 
+/// T_L s_a/(2 u'): the damping ratio of the oscillator that would hold both
+/// the integral time T_L and the acceleration rms s_a; below 1 it is
+/// underdamped (R would dip negative), and `time_scales` goes critical.
+pub fn damping_ratio(u_rms: f64, lagrangian_time: f64, accel_rms: f64) -> f64 {
+    lagrangian_time * accel_rms / (2.0 * u_rms)
+}
+
+/// Sawford's time scales (T_1, T_2), T_1 >= T_2, s, for velocity rms u',
+/// integral time T_L and acceleration rms s_a: the roots of
+/// T_1 + T_2 = T_L, T_1 T_2 = (u'/s_a)^2 where they are real (damping ratio
+/// at least 1), else the critically damped T_1 = T_2 = u'/s_a, which keeps
+/// s_a and has the smallest integral time (2u'/s_a > T_L) any real pair with
+/// that s_a can have.
+pub fn time_scales(u_rms: f64, lagrangian_time: f64, accel_rms: f64) -> (f64, f64) {
+    let geometric = u_rms / accel_rms;
+    let zeta = damping_ratio(u_rms, lagrangian_time, accel_rms);
+    if zeta > 1.0 {
+        let long = 0.5 * lagrangian_time * (1.0 + (1.0 - 1.0 / (zeta * zeta)).sqrt());
+        // T_2 from the product, not T_L - T_1, which cancels where T_2 << T_1.
+        (long, geometric * geometric / long)
+    } else {
+        (geometric, geometric)
+    }
+}
+
 /// The stationary second-order process of three independent components,
 /// with its exact one-step transition for a fixed dt.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,7 +75,7 @@ pub struct SecondOrder {
     chol: [[f64; 2]; 2],
     /// (U, a) for x, y, z.
     state: [[f64; 2]; 3],
-    /// s_a, m/s^2.
+    /// rms of one component of a, m/s^2.
     accel_rms: f64,
     seed: u64,
 }
@@ -71,14 +103,18 @@ fn expm2(m: [[f64; 2]; 2], h: f64) -> [[f64; 2]; 2] {
 }
 
 impl SecondOrder {
-    /// A process with velocity rms `u_rms` (u'), integral time `lagrangian_time`
-    /// (T_L) and acceleration rms `accel_rms` (s_a), stepped by `dt`, started
-    /// from its stationary law drawn from `seed`.
-    pub fn new(u_rms: f64, lagrangian_time: f64, accel_rms: f64, dt: f64, seed: u64) -> Self {
-        let beta = accel_rms * accel_rms / (u_rms * u_rms);
-        let alpha = beta * lagrangian_time;
+    /// A process with velocity rms `u_rms` (u') and Sawford time scales
+    /// `time_scales` (T_1, T_2, s), stepped by `dt`, started from its
+    /// stationary law drawn from `seed`. Its acceleration rms is
+    /// u'/(T_1 T_2)^1/2.
+    pub fn new(u_rms: f64, time_scales: (f64, f64), dt: f64, seed: u64) -> Self {
+        let (t1, t2) = time_scales;
+        let beta = 1.0 / (t1 * t2);
+        let alpha = 1.0 / t1 + 1.0 / t2;
+        let accel_rms = u_rms * beta.sqrt();
         let phi = expm2([[0.0, 1.0], [-beta, -alpha]], dt);
-        // Stationary covariance diag(u'^2, s_a^2); the one-step noise keeps it:
+        // Stationary covariance diag(u'^2, u'^2 beta) (with E[U a] = 0, as
+        // d<U^2>/dt = 2 <U a> = 0); the one-step noise keeps it:
         // Q = S - phi S phi^T.
         let s = [u_rms * u_rms, accel_rms * accel_rms];
         let mut q = [[0.0; 2]; 2];
@@ -215,11 +251,10 @@ mod tests {
     use super::*;
 
     // Baseline of docs/correlated.md: u' = 0.09547, nu = 1.50607e-5,
-    // eps = 0.031268, T_L = 0.1312 s.
+    // eps = 0.031268.
     const U: f64 = 0.09547;
     const NU: f64 = 1.50607e-5;
     const EPS: f64 = 0.031268;
-    const TL: f64 = 0.1312;
 
     #[test]
     fn ayala_numbers_at_baseline() {
@@ -265,45 +300,273 @@ mod tests {
         assert!(over[0][0] > 0.0 && over[0][0] < 1.0);
     }
 
-    #[test]
-    fn stays_stationary_with_its_variances_and_time_scale() {
-        // 600 independent processes, 2000 steps of 1e-3 s (15 T_L): the
-        // variances stay u'^2 and s_a^2, and U's autocorrelation at lag 0.05 s
-        // matches the damped oscillator's.
-        let s_a = acceleration_rms(U, NU, EPS);
-        let dt = 1e-3;
-        let (n, steps, lag) = (600u64, 2000u64, 50u64);
-        let (mut vu, mut va, mut cov, mut count) = (0.0, 0.0, 0.0, 0.0);
-        let mut first = [0.0; 3];
-        for seed in 0..n {
-            let mut p = SecondOrder::new(U, TL, s_a, dt, seed);
-            for step in 0..steps {
-                if step % 400 == 0 {
-                    first = [p.velocity().x, p.velocity().y, p.velocity().z];
-                }
-                if step % 400 == lag {
-                    let v = p.velocity();
-                    let a = p.acceleration();
-                    for c in 0..3 {
-                        vu += v[c] * v[c];
-                        va += a[c] * a[c];
-                        cov += first[c] * v[c];
-                        count += 1.0;
-                    }
-                }
-                p.advance(step);
+    /// nu (m^2/s) and the analytic (Fluent) eps (m^2/s^3) at bulk velocity
+    /// `v` (m/s) and temperature `t` (K) in the paper's 0.12 m pipe.
+    fn pipe_viscosity_dissipation(v: f64, t: f64) -> (f64, f64) {
+        use crate::physics::gas::{Gas, P_ATM_PA};
+        use crate::physics::turbulence::fluent_estimate;
+        let nu = Gas::air(t, P_ATM_PA).kinematic_viscosity_m2_s;
+        (nu, fluent_estimate(v, 0.12, nu).epsilon_m2_s3)
+    }
+
+    /// u' (m/s), T_L (s) and s_a (m/s^2) of a run at bulk velocity `v` (m/s)
+    /// and temperature `t` (K) in the paper's 0.12 m pipe, with the analytic
+    /// (Fluent) k and eps and the default c_T = 0.3.
+    fn pipe_point(v: f64, t: f64) -> (f64, f64, f64) {
+        use crate::physics::gas::{Gas, P_ATM_PA};
+        use crate::physics::turbulence::{fluent_estimate, Turbulence};
+        let gas = Gas::air(t, P_ATM_PA);
+        let nu = gas.kinematic_viscosity_m2_s;
+        let f = fluent_estimate(v, 0.12, nu);
+        let turb = Turbulence::from_k_epsilon(
+            "analytic",
+            f.k_m2_s2,
+            f.epsilon_m2_s3,
+            &gas,
+            0.3,
+            f.reynolds_number,
+        );
+        let u = turb.u_rms_m_s;
+        (
+            u,
+            turb.lagrangian_time_s,
+            acceleration_rms(u, nu, f.epsilon_m2_s3),
+        )
+    }
+
+    fn mul(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+        let mut c = [[0.0; 2]; 2];
+        for (i, row) in c.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = a[i][0] * b[0][j] + a[i][1] * b[1][j];
             }
         }
-        let (vu, va, cov) = (vu / count, va / count, cov / count);
-        // About 15000 samples: a few percent.
-        assert!((vu / (U * U) - 1.0).abs() < 0.05, "{vu}");
-        assert!((va / (s_a * s_a) - 1.0).abs() < 0.05, "{va}");
-        // R(t) = e^{-alpha t/2} (cos(w t) + alpha/(2 w) sin(w t)), w^2 = beta - alpha^2/4.
-        let beta = s_a * s_a / (U * U);
-        let alpha = beta * TL;
-        let t = lag as f64 * dt;
-        let w = (beta - alpha * alpha / 4.0).sqrt();
-        let r = (-alpha * t / 2.0).exp() * ((w * t).cos() + alpha / (2.0 * w) * (w * t).sin());
-        assert!((cov / (U * U) - r).abs() < 0.05, "{} vs {r}", cov / (U * U));
+        c
+    }
+
+    /// The stationary covariance S of (U, a) the process keeps.
+    fn stationary(p: &SecondOrder, u: f64) -> [[f64; 2]; 2] {
+        [[u * u, 0.0], [0.0, p.accel_rms * p.accel_rms]]
+    }
+
+    /// phi^n by squaring: E[(U, a)_n (U, a)_0^T] = phi^n S.
+    fn power(phi: [[f64; 2]; 2], mut n: u64) -> [[f64; 2]; 2] {
+        let (mut acc, mut sq) = ([[1.0, 0.0], [0.0, 1.0]], phi);
+        while n > 0 {
+            if n & 1 == 1 {
+                acc = mul(acc, sq);
+            }
+            sq = mul(sq, sq);
+            n >>= 1;
+        }
+        acc
+    }
+
+    /// Sawford's (1991) velocity autocorrelation with time scales t1 >= t2,
+    /// and its limit (1 + tau/t1) e^{-tau/t1} where they are equal.
+    fn sawford(t1: f64, t2: f64, tau: f64) -> f64 {
+        if t1 == t2 {
+            (1.0 + tau / t1) * (-tau / t1).exp()
+        } else {
+            (t1 * (-tau / t1).exp() - t2 * (-tau / t2).exp()) / (t1 - t2)
+        }
+    }
+
+    /// The exact law against Sawford's closed form at a pipe point: U's
+    /// stationary autocorrelation from the transition at the paper's
+    /// dt = 5e-6 s, and, stepped at T_2/100, its sign at every lag and its
+    /// trapezoid integral (exact to O(dt^4) as R'(0) = 0). Returns the
+    /// time scales.
+    fn check_exact_law(v: f64, t: f64) -> (f64, f64) {
+        let (u, t_l, s_a) = pipe_point(v, t);
+        let (t1, t2) = time_scales(u, t_l, s_a);
+        let p = SecondOrder::new(u, (t1, t2), 5e-6, 7);
+        assert!(
+            (p.accel_rms / s_a - 1.0).abs() < 1e-12,
+            "{} {s_a}",
+            p.accel_rms
+        );
+        let s = stationary(&p, u);
+        for tau in [1e-3, 0.3 * t2, t2, t1, 3.0 * t1, 10.0 * t1] {
+            let n = (tau / 5e-6).round() as u64;
+            let r = mul(power(p.phi, n), s)[0][0] / (u * u);
+            let want = sawford(t1, t2, n as f64 * 5e-6);
+            assert!(
+                (r - want).abs() < 1e-9,
+                "{v} m/s, tau = {tau}: {r} vs {want}"
+            );
+        }
+        let dt = t2 / 100.0;
+        let coarse = SecondOrder::new(u, (t1, t2), dt, 7);
+        // 30 T_1 leave a tail of about 32 e^{-30} T_1 = 3e-12 T_1.
+        let (mut c, mut sum) = (stationary(&coarse, u), -0.5);
+        for _ in 0..(30.0 * t1 / dt) as usize {
+            let r = c[0][0] / (u * u);
+            assert!(r >= 0.0, "{v} m/s: R = {r}");
+            sum += r;
+            c = mul(coarse.phi, c);
+        }
+        let integral = sum * dt;
+        assert!(
+            (integral / (t1 + t2) - 1.0).abs() < 1e-9,
+            "{v} m/s: {integral} vs {}",
+            t1 + t2
+        );
+        (t1, t2)
+    }
+
+    #[test]
+    fn sawford_time_scales_where_t_l_and_s_a_both_fit() {
+        // 3 m/s at 20 C (the paper's velocity sweep): T_L s_a/u' = 2.31 > 2,
+        // so T_1 + T_2 = T_L and T_1 T_2 = (u'/s_a)^2 hold with real roots.
+        let (u, t_l, s_a) = pipe_point(3.0, 293.15);
+        let zeta = damping_ratio(u, t_l, s_a);
+        assert!((zeta - 1.1528).abs() < 5e-4, "{zeta}");
+        let (t1, t2) = check_exact_law(3.0, 293.15);
+        assert!((t1 + t2 - t_l).abs() < 1e-12 * t_l, "{t1} + {t2} vs {t_l}");
+        assert!((t1 * t2 / (u / s_a).powi(2) - 1.0).abs() < 1e-12);
+        assert!(t1 > 2.0 * t2, "{t1} {t2}");
+    }
+
+    #[test]
+    fn critically_damped_at_low_reynolds_keeping_s_a() {
+        // 0.15 m/s and 2 m/s at 20 C (Re_lambda 16.6 and 51.4) and 2 m/s at
+        // 500 C (25.1): T_L s_a/(2u') < 1, so no real pair has integral T_L
+        // and acceleration rms s_a; the process keeps s_a with
+        // T_1 = T_2 = u'/s_a and integral 2u'/s_a = T_L/zeta.
+        for (v, t, zeta_want) in [
+            (0.15, 293.15, 0.3522),
+            (2.0, 293.15, 0.9864),
+            (2.0, 773.15, 0.5158),
+        ] {
+            let (u, t_l, s_a) = pipe_point(v, t);
+            let zeta = damping_ratio(u, t_l, s_a);
+            assert!((zeta - zeta_want).abs() < 5e-4, "{v} m/s {t} K: {zeta}");
+            // With T_L = c_T k/eps, zeta is a function of Re_lambda (and c_T):
+            // (3/4) c_T a0^1/2 (Re_lambda/15^1/2)^1/2.
+            let (nu, eps) = pipe_viscosity_dissipation(v, t);
+            let re = taylor_reynolds(u, nu, eps);
+            let by_re = 0.75 * 0.3 * ayala_a0(re).sqrt() * (re / 15f64.sqrt()).sqrt();
+            assert!((zeta / by_re - 1.0).abs() < 1e-12, "{zeta} vs {by_re}");
+            let (t1, t2) = check_exact_law(v, t);
+            assert!(t1 == u / s_a && t2 == t1, "{t1} {t2}");
+            assert!(((t1 + t2) / t_l - 1.0 / zeta).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn one_step_noise_is_the_sde_s() {
+        // Q = S - phi S phi^T against the SDE's own one-step covariance
+        // int_0^dt e^{A s} B B^T e^{A^T s} ds, B B^T = diag(0, 2 u'^2 alpha beta)
+        // (Simpson, 2000 intervals), at dt = T_2/10 (at much smaller dt
+        // S - phi S phi^T loses digits to cancellation in its U part).
+        for (v, t) in [(3.0, 293.15), (0.15, 293.15)] {
+            let (u, t_l, s_a) = pipe_point(v, t);
+            let (t1, t2) = time_scales(u, t_l, s_a);
+            let (alpha, beta) = (1.0 / t1 + 1.0 / t2, 1.0 / (t1 * t2));
+            let dt = t2 / 10.0;
+            let p = SecondOrder::new(u, (t1, t2), dt, 3);
+            let l = p.chol;
+            let q = [
+                [l[0][0] * l[0][0], l[0][0] * l[1][0]],
+                [l[1][0] * l[0][0], l[1][0] * l[1][0] + l[1][1] * l[1][1]],
+            ];
+            let noise = 2.0 * u * u * alpha * beta;
+            let n = 2000;
+            let mut want = [[0.0; 2]; 2];
+            for k in 0..=n {
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                let e = expm2([[0.0, 1.0], [-beta, -alpha]], k as f64 * dt / n as f64);
+                for (i, row) in want.iter_mut().enumerate() {
+                    for (j, x) in row.iter_mut().enumerate() {
+                        *x += w * dt / (3.0 * n as f64) * e[i][1] * noise * e[j][1];
+                    }
+                }
+            }
+            for i in 0..2 {
+                for j in 0..2 {
+                    let scale = (want[i][i] * want[j][j]).sqrt();
+                    assert!(
+                        (q[i][j] - want[i][j]).abs() < 1e-9 * scale,
+                        "{v} m/s Q{i}{j}: {} vs {}",
+                        q[i][j],
+                        want[i][j]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sampled_series_has_sawfords_autocorrelation() {
+        // 0.15 m/s at 20 C, critically damped with T = u'/s_a = 1.80 s;
+        // 2e5 steps of T/10 (1100 integral times) from one seed, three
+        // components. The autocovariance over u'^2 at each lag, and a's
+        // variance over s_a^2, against the exact values within 4 of their
+        // standard errors (Bartlett's for a Gaussian series,
+        // (1/N) sum_m (rho_m^2 + rho_{m+k} rho_{m-k})), from the exact law.
+        let (u, t_l, s_a) = pipe_point(0.15, 293.15);
+        let (t1, t2) = time_scales(u, t_l, s_a);
+        let dt = t1 / 10.0;
+        let steps = 200_000usize;
+        let mut p = SecondOrder::new(u, (t1, t2), dt, 11);
+        let mut series: Vec<Vec<f64>> = (0..3).map(|_| Vec::with_capacity(steps)).collect();
+        let mut accel_sq = 0.0;
+        for step in 0..steps {
+            let (v, a) = (p.velocity(), p.acceleration());
+            for c in 0..3 {
+                series[c].push(v[c]);
+                accel_sq += a[c] * a[c];
+            }
+            p.advance(step as u64);
+        }
+        // rho_m of U and of a over 40 T (rho is then below 1e-15).
+        let s = stationary(&p, u);
+        let (mut c, mut rho_u, mut rho_a) = (s, Vec::new(), Vec::new());
+        for _ in 0..400 {
+            rho_u.push(c[0][0] / (u * u));
+            rho_a.push(c[1][1] / (s_a * s_a));
+            c = mul(p.phi, c);
+        }
+        let at = |rho: &[f64], m: i64| rho.get(m.unsigned_abs() as usize).copied().unwrap_or(0.0);
+        let n = (3 * steps) as f64;
+        let bartlett = |rho: &[f64], k: i64| {
+            let sum: f64 = (-400..=400)
+                .map(|m| at(rho, m).powi(2) + at(rho, m + k) * at(rho, m - k))
+                .sum();
+            (sum / n).sqrt()
+        };
+        let ratio_a = accel_sq / n / (s_a * s_a);
+        let err_a = bartlett(&rho_a, 0);
+        assert!(
+            (ratio_a - 1.0).abs() < 4.0 * err_a,
+            "<a^2>/s_a^2 = {ratio_a} +- {err_a}"
+        );
+        for k in [0usize, 2, 5, 10, 20, 40] {
+            let cov: f64 = series
+                .iter()
+                .map(|x| {
+                    x[..steps - k]
+                        .iter()
+                        .zip(&x[k..])
+                        .map(|(a, b)| a * b)
+                        .sum::<f64>()
+                })
+                .sum::<f64>()
+                / (3 * (steps - k)) as f64;
+            let r = cov / (u * u);
+            let want = sawford(t1, t2, k as f64 * dt);
+            let err = bartlett(&rho_u, k as i64);
+            assert!(
+                (r - want).abs() < 4.0 * err,
+                "lag {k}: {r} vs {want} +- {err}"
+            );
+        }
     }
 }
