@@ -102,6 +102,54 @@ fn expm2(m: [[f64; 2]; 2], h: f64) -> [[f64; 2]; 2] {
     ]
 }
 
+/// The one-step noise covariance Q(h) = int_0^h e^{M s} N e^{M^T s} ds of
+/// dX = M X dt + dW with <dW dW^T> = N dt. Not as S - phi S phi^T, which at
+/// the run's dt cancels to nothing in its U part (Q_UU/u'^2 is of order
+/// (dt/T)^3, 3e-17 at 0.15 m/s and dt = 5e-6 s). The Taylor series
+/// Q(h) = sum_k h^{k+1}/(k+1)! N_k, N_0 = N, N_{k+1} = M N_k + N_k M^T, on
+/// a step h_0 with ||M|| h_0 <= 1/2 (20 terms leave 1/21!), then
+/// Q(2h) = Q(h) + e^{M h} Q(h) e^{M^T h} back up to h.
+fn noise_covariance(m: [[f64; 2]; 2], n: [[f64; 2]; 2], h: f64) -> [[f64; 2]; 2] {
+    let norm = m
+        .iter()
+        .map(|r| r[0].abs() + r[1].abs())
+        .fold(0.0, f64::max);
+    let (mut step, mut doublings) = (h, 0);
+    while step * norm > 0.5 {
+        step *= 0.5;
+        doublings += 1;
+    }
+    let (mut q, mut term, mut coef) = ([[0.0; 2]; 2], n, step);
+    for k in 0..20 {
+        let mut next = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                q[i][j] += coef * term[i][j];
+                next[i][j] = (0..2)
+                    .map(|l| m[i][l] * term[l][j] + term[i][l] * m[j][l])
+                    .sum();
+            }
+        }
+        term = next;
+        coef *= step / (k + 2) as f64;
+    }
+    for _ in 0..doublings {
+        let e = expm2(m, step);
+        let mut next = q;
+        for (i, row) in next.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v += (0..2)
+                    .flat_map(|k| (0..2).map(move |l| (k, l)))
+                    .map(|(k, l)| e[i][k] * q[k][l] * e[j][l])
+                    .sum::<f64>();
+            }
+        }
+        q = next;
+        step *= 2.0;
+    }
+    q
+}
+
 impl SecondOrder {
     /// A process with velocity rms `u_rms` (u') and Sawford time scales
     /// `time_scales` (T_1, T_2, s), stepped by `dt`, started from its
@@ -112,20 +160,15 @@ impl SecondOrder {
         let beta = 1.0 / (t1 * t2);
         let alpha = 1.0 / t1 + 1.0 / t2;
         let accel_rms = u_rms * beta.sqrt();
-        let phi = expm2([[0.0, 1.0], [-beta, -alpha]], dt);
-        // Stationary covariance diag(u'^2, u'^2 beta) (with E[U a] = 0, as
-        // d<U^2>/dt = 2 <U a> = 0); the one-step noise keeps it:
-        // Q = S - phi S phi^T.
-        let s = [u_rms * u_rms, accel_rms * accel_rms];
-        let mut q = [[0.0; 2]; 2];
-        for (i, row) in q.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                let kept: f64 = (0..2).map(|k| phi[i][k] * s[k] * phi[j][k]).sum();
-                *v = if i == j { s[i] } else { 0.0 } - kept;
-            }
-        }
-        let l00 = q[0][0].max(0.0).sqrt();
-        let l10 = if l00 > 0.0 { q[1][0] / l00 } else { 0.0 };
+        let drift = [[0.0, 1.0], [-beta, -alpha]];
+        let phi = expm2(drift, dt);
+        // The stationary law is diag(u'^2, u'^2 beta) (E[U a] = 0, as
+        // d<U^2>/dt = 2 <U a> = 0), which this noise keeps.
+        let noise = 2.0 * u_rms * u_rms * alpha * beta;
+        let q = noise_covariance(drift, [[0.0, 0.0], [0.0, noise]], dt);
+        let l00 = q[0][0].sqrt();
+        let l10 = q[1][0] / l00;
+        // Non-negative but for rounding (Q is positive definite).
         let l11 = (q[1][1] - l10 * l10).max(0.0).sqrt();
         let mut rng = stream(seed, Purpose::BoxAcceleration, 0, 0);
         let mut state = [[0.0; 2]; 3];
@@ -456,48 +499,64 @@ mod tests {
 
     #[test]
     fn one_step_noise_is_the_sde_s() {
-        // Q = S - phi S phi^T against the SDE's own one-step covariance
+        // L L^T against the SDE's own one-step covariance
         // int_0^dt e^{A s} B B^T e^{A^T s} ds, B B^T = diag(0, 2 u'^2 alpha beta)
-        // (Simpson, 2000 intervals), at dt = T_2/10 (at much smaller dt
-        // S - phi S phi^T loses digits to cancellation in its U part).
+        // (Simpson, 2000 intervals), at the paper's dt = 5e-6 s (Taylor series
+        // alone), T_2/10 and 3 T_1 (halved and doubled back). Where it does not
+        // cancel (the two longer steps), S - phi S phi^T is the same Q: the
+        // noise keeps the stationary law diag(u'^2, s_a^2).
         for (v, t) in [(3.0, 293.15), (0.15, 293.15)] {
             let (u, t_l, s_a) = pipe_point(v, t);
             let (t1, t2) = time_scales(u, t_l, s_a);
             let (alpha, beta) = (1.0 / t1 + 1.0 / t2, 1.0 / (t1 * t2));
-            let dt = t2 / 10.0;
-            let p = SecondOrder::new(u, (t1, t2), dt, 3);
-            let l = p.chol;
-            let q = [
-                [l[0][0] * l[0][0], l[0][0] * l[1][0]],
-                [l[1][0] * l[0][0], l[1][0] * l[1][0] + l[1][1] * l[1][1]],
-            ];
-            let noise = 2.0 * u * u * alpha * beta;
-            let n = 2000;
-            let mut want = [[0.0; 2]; 2];
-            for k in 0..=n {
-                let w = if k == 0 || k == n {
-                    1.0
-                } else if k % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                let e = expm2([[0.0, 1.0], [-beta, -alpha]], k as f64 * dt / n as f64);
-                for (i, row) in want.iter_mut().enumerate() {
-                    for (j, x) in row.iter_mut().enumerate() {
-                        *x += w * dt / (3.0 * n as f64) * e[i][1] * noise * e[j][1];
+            for dt in [5e-6, t2 / 10.0, 3.0 * t1] {
+                let p = SecondOrder::new(u, (t1, t2), dt, 3);
+                let l = p.chol;
+                let q = [
+                    [l[0][0] * l[0][0], l[0][0] * l[1][0]],
+                    [l[1][0] * l[0][0], l[1][0] * l[1][0] + l[1][1] * l[1][1]],
+                ];
+                let noise = 2.0 * u * u * alpha * beta;
+                let n = 2000;
+                let mut want = [[0.0; 2]; 2];
+                for k in 0..=n {
+                    let w = if k == 0 || k == n {
+                        1.0
+                    } else if k % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    let e = expm2([[0.0, 1.0], [-beta, -alpha]], k as f64 * dt / n as f64);
+                    for (i, row) in want.iter_mut().enumerate() {
+                        for (j, x) in row.iter_mut().enumerate() {
+                            *x += w * dt / (3.0 * n as f64) * e[i][1] * noise * e[j][1];
+                        }
                     }
                 }
-            }
-            for i in 0..2 {
-                for j in 0..2 {
-                    let scale = (want[i][i] * want[j][j]).sqrt();
-                    assert!(
-                        (q[i][j] - want[i][j]).abs() < 1e-9 * scale,
-                        "{v} m/s Q{i}{j}: {} vs {}",
-                        q[i][j],
-                        want[i][j]
-                    );
+                let s = stationary(&p, u);
+                let kept = mul(
+                    mul(p.phi, s),
+                    [[p.phi[0][0], p.phi[1][0]], [p.phi[0][1], p.phi[1][1]]],
+                );
+                for i in 0..2 {
+                    for j in 0..2 {
+                        let scale = (want[i][i] * want[j][j]).sqrt();
+                        assert!(
+                            (q[i][j] - want[i][j]).abs() < 1e-9 * scale,
+                            "{v} m/s dt = {dt}: Q{i}{j} {} vs {}",
+                            q[i][j],
+                            want[i][j]
+                        );
+                        if dt > 5e-6 {
+                            let by_s = s[i][j] - kept[i][j];
+                            assert!(
+                                (by_s - want[i][j]).abs() < 1e-9 * scale,
+                                "{v} m/s dt = {dt}: S - phi S phi^T {i}{j} {by_s} vs {}",
+                                want[i][j]
+                            );
+                        }
+                    }
                 }
             }
         }
