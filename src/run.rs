@@ -308,7 +308,9 @@ fn correlated_model(
             let (u, t_l) = (turbulence.u_rms_m_s, turbulence.lagrangian_time_s);
             let s_a = acceleration_rms(u, nu, eps);
             let zeta = damping_ratio(u, t_l, s_a);
-            if zeta < 1.0 {
+            // Where both nearly hold (the baseline: 0.986, an integral time
+            // 1.4 % over T_L) the difference is below what T_L is known to.
+            if zeta < 1.0 / 1.1 {
                 warnings.push(format!(
                     "motion.model = \"correlated\": the box acceleration cannot have both the integral time \
                      T_L = {t_l:.4e} s and the acceleration rms s_a = {s_a:.4e} m/s^2 without a negative lobe \

@@ -213,9 +213,12 @@ fn box_acceleration_is_critically_damped_where_t_l_and_s_a_cannot_both_hold() {
             && s.contains("2 u'/s_a = 2.0715e-1 s")),
         "{hot:?}"
     );
-    let fast = w("gas.velocity_m_s=3.0");
-    assert!(
-        !fast.iter().any(|s| s.contains("critically damped")),
-        "{fast:?}"
-    );
+    // At 3 m/s both hold; at the baseline (0.986) the integral time is
+    // 1.4 % over T_L: neither warns.
+    for quiet in [w("gas.velocity_m_s=3.0"), w("gas.velocity_m_s=2.0")] {
+        assert!(
+            !quiet.iter().any(|s| s.contains("critically damped")),
+            "{quiet:?}"
+        );
+    }
 }

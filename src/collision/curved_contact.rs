@@ -271,8 +271,11 @@ mod tests {
             let tau_q = rng.gen_range(5e-5..5e-4);
             let dt = tau_p * rng.gen_range(0.1..20.0);
             let mut vec = |scale: f64| {
-                Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
-                    * scale
+                Vec3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * scale
             };
             let p = mover(vec(0.1), vec(0.05), tau_p, dt);
             let q = mover(vec(0.1), vec(0.05), tau_q, dt);
@@ -284,10 +287,16 @@ mod tests {
             let n = 4000;
             let h = dt / n as f64;
             let dist = |t: f64| (r0 + q.at(t, dt).0 - p.at(t, dt).0).norm();
-            let scan = (0..=n).map(|i| i as f64 * h).find(|&t| dist(t) <= contact * (1.0 - 1e-6));
+            let scan = (0..=n)
+                .map(|i| i as f64 * h)
+                .find(|&t| dist(t) <= contact * (1.0 - 1e-6));
             if let Some(t) = got {
                 hits += 1;
-                assert!((dist(t) / contact - 1.0).abs() < 1e-7, "k {k}: {} at {t}", dist(t));
+                assert!(
+                    (dist(t) / contact - 1.0).abs() < 1e-7,
+                    "k {k}: {} at {t}",
+                    dist(t)
+                );
             }
             if let Some(ts) = scan {
                 let t = got.unwrap_or_else(|| panic!("k {k}: missed a contact at {ts}"));
