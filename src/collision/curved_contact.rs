@@ -50,7 +50,8 @@ impl Mover {
         if self.tau.is_infinite() {
             0.0
         } else {
-            (self.v0 - self.us).norm() * left * self.tau * bow_factor(h / self.tau)
+            let l = h / self.tau;
+            (self.v0 - self.us).norm() * left * self.tau * bow_factor(l, -(-l).exp_m1())
         }
     }
 }

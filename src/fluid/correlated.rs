@@ -234,11 +234,47 @@ impl CorrelatedField {
     }
 }
 
+/// sin and cos of 2 pi t, to within 6e-16 (a few ulp) for t in [0, 1), the
+/// box fractions of positions: reduced to the nearest quarter turn, where |2 pi r| <=
+/// pi/4, and Taylor polynomials to z^15 and z^16, whose truncation is below
+/// 1e-16 there. Cheaper than libm's sincos, which was a tenth of a
+/// correlated step; the last bits differ from libm's.
+fn sin_cos_turns(t: f64) -> (f64, f64) {
+    let q = (4.0 * t).round();
+    let z = (t - 0.25 * q) * std::f64::consts::TAU;
+    let z2 = z * z;
+    let s = z
+        * (1.0
+            + z2 * (-1.0 / 6.0
+                + z2 * (1.0 / 120.0
+                    + z2 * (-1.0 / 5040.0
+                        + z2 * (1.0 / 362_880.0
+                            + z2 * (-1.0 / 39_916_800.0
+                                + z2 * (1.0 / 6_227_020_800.0
+                                    + z2 * (-1.0 / 1_307_674_368_000.0))))))));
+    let c = 1.0
+        + z2 * (-0.5
+            + z2 * (1.0 / 24.0
+                + z2 * (-1.0 / 720.0
+                    + z2 * (1.0 / 40_320.0
+                        + z2 * (-1.0 / 3_628_800.0
+                            + z2 * (1.0 / 479_001_600.0
+                                + z2 * (-1.0 / 87_178_291_200.0
+                                    + z2 * (1.0 / 20_922_789_888_000.0))))))));
+    match (q as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// cos and sin of k_n . x for every direction, from three sin/cos pairs and
 /// complex products.
 fn phases(k0: f64, n: &[[i32; 3]; 13], x: &Vec3) -> [(f64, f64); 13] {
+    let turns = k0 / std::f64::consts::TAU;
     let e = [0, 1, 2].map(|i| {
-        let (s, c) = (k0 * x[i]).sin_cos();
+        let (s, c) = sin_cos_turns(turns * x[i]);
         (c, s)
     });
     let power = |i: usize, m: i32| -> (f64, f64) {
@@ -494,6 +530,27 @@ mod tests {
             .iter()
             .map(|&n| (n, SHELL_VARIANCE[(length_sq(n) - 1) as usize]))
             .collect()
+    }
+
+    #[test]
+    fn sin_cos_turns_is_libm_to_a_few_ulp() {
+        let mut rng = crate::rng::stream(5, crate::rng::Purpose::Placement, 0, 0);
+        let mut worst: f64 = 0.0;
+        for k in 0..200_000 {
+            // Eighth-turn points exactly, then box fractions (positions are
+            // wrapped into the box). libm sees the argument rounded to
+            // within half an ulp of pi, 2.2e-16, after the exact reduction
+            // to the nearest whole turn.
+            let t = if k < 16 {
+                k as f64 / 16.0
+            } else {
+                rng.gen_range(0.0..1.0)
+            };
+            let (s, c) = sin_cos_turns(t);
+            let (ls, lc) = (std::f64::consts::TAU * (t - t.round())).sin_cos();
+            worst = worst.max((s - ls).abs()).max((c - lc).abs());
+        }
+        assert!(worst < 6e-16, "{worst}");
     }
 
     #[test]

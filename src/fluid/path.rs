@@ -24,21 +24,17 @@ pub struct Path {
     pub bow: f64,
 }
 
-/// The largest distance, over a span of L relaxation times, between the curve
-/// (1 - e^{-fL}) and its chord f (1 - e^{-L}), f in [0, 1]: the bow of an
-/// exact path, in units of |v0 - u_s| tau. Below L = 1 the bound L^2/8 of the
-/// curvature (|x''| <= |v0 - u_s|/tau) is used: it is within 1.6x of the exact
-/// value there and needs no logarithm; above it the exact maximum at
-/// e^{-fL} = E/L, E = 1 - e^{-L}: 1 - E/L - E ln(L/E)/L.
-pub fn bow_factor(l: f64) -> f64 {
-    if l < 1.0 {
-        0.125 * l * l
-    } else if l.is_finite() {
-        let e = -(-l).exp_m1();
-        1.0 - e / l - e * (l / e).ln() / l
-    } else {
-        1.0
-    }
+/// A bound on the largest distance, over a span of L relaxation times,
+/// between the curve (1 - e^{-fL}) and its chord f E, f in [0, 1],
+/// E = 1 - e^{-L}: the bow of an exact path, in units of |v0 - u_s| tau.
+/// The exact maximum, at e^{-fL} = E/L, is 1 - 1/y - ln(y)/y with y = L/E;
+/// ln y >= 1 - 1/y bounds it by (1 - 1/y)^2, which needs no logarithm, and
+/// the curvature (|x''| <= |v0 - u_s|/tau) bounds it by L^2/8. The smaller of
+/// the two is within 1.75 times of the exact value for every L (the worst,
+/// 1.71, near L = 1.15).
+pub fn bow_factor(l: f64, e: f64) -> f64 {
+    let chord = 1.0 - e / l;
+    (0.125 * l * l).min(chord * chord)
 }
 
 impl Path {
@@ -52,7 +48,7 @@ impl Path {
         } else {
             // x(n+1) - x(n) = u_s dt + (v(n) - u_s) tau_p (1 - exp(-dt/tau_p))
             let em1 = (-span / tau).exp_m1();
-            let bow = (v0 - us).norm() * tau * bow_factor(span / tau);
+            let bow = (v0 - us).norm() * tau * bow_factor(span / tau, -em1);
             (us * span + (v0 - us) * (-tau * em1), 1.0 + em1, bow)
         };
         Path {
@@ -131,10 +127,12 @@ mod tests {
     }
 
     #[test]
-    fn the_bow_bounds_the_curve_from_its_secant_and_is_exact_past_one_tau() {
+    fn the_bow_bounds_the_curve_from_its_secant_within_1_75_times() {
         let (v0, us) = (Vec3::new(0.3, -0.1, 0.2), Vec3::new(-0.05, 0.02, 0.0));
         let tau = 1e-4;
-        for l in [0.01, 0.3, 0.99, 1.0, 2.0, 5.6, 40.0] {
+        for l in [
+            0.01, 0.3, 0.99, 1.0, 1.1, 1.15, 1.2, 1.3, 1.5, 2.0, 5.6, 40.0,
+        ] {
             let dt = l * tau;
             let p = Path::start(0.0, Vec3::zeros(), v0, us, tau, dt);
             let n = 20_000;
@@ -150,9 +148,8 @@ mod tests {
                 "L {l}: {largest} > {}",
                 p.bow
             );
-            let tight = if l < 1.0 { 1.6 } else { 1.0 + 1e-6 };
             assert!(
-                p.bow <= largest * tight,
+                p.bow <= largest * 1.75,
                 "L {l}: bow {} against {largest}",
                 p.bow
             );
