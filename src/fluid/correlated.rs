@@ -217,12 +217,16 @@ impl CorrelatedField {
     pub fn at(&self, t: f64) -> FieldAt {
         let mut f = FieldAt {
             k0: self.k0,
-            n: [[0; 3]; 13],
+            n: DIRECTIONS,
             c: [Vec3::zeros(); 13],
             s: [Vec3::zeros(); 13],
         };
-        for (k, m) in self.modes.iter().enumerate() {
-            f.n[k] = m.n;
+        for m in &self.modes {
+            // Each mode in its direction's slot: the phases are those of DIRECTIONS.
+            let k = DIRECTIONS
+                .iter()
+                .position(|d| *d == m.n)
+                .expect("modes are box directions");
             for p in 0..2 {
                 let (sw, cw) = (m.w[p] * t).sin_cos();
                 // a cos(th + wt) + b sin(th + wt) = cos th (a cw + b sw) + sin th (b cw - a sw)
@@ -235,12 +239,14 @@ impl CorrelatedField {
 }
 
 /// sin and cos of 2 pi t, to within 6e-16 (a few ulp) for t in [0, 1), the
-/// box fractions of positions: reduced to the nearest quarter turn, where |2 pi r| <=
+/// box fractions of wrapped positions: reduced to the nearest quarter turn, where |2 pi r| <=
 /// pi/4, and Taylor polynomials to z^15 and z^16, whose truncation is below
 /// 1e-16 there. Cheaper than libm's sincos, which was a tenth of a
 /// correlated step; the last bits differ from libm's.
 fn sin_cos_turns(t: f64) -> (f64, f64) {
-    let q = (4.0 * t).round();
+    // The nearest quarter turn (t >= -1/8: truncation is rounding there),
+    // without libm's round, which x86-64's baseline has no instruction for.
+    let q = (4.0 * t + 0.5) as i64 as f64;
     let z = (t - 0.25 * q) * std::f64::consts::TAU;
     let z2 = z * z;
     let s = z
@@ -269,33 +275,38 @@ fn sin_cos_turns(t: f64) -> (f64, f64) {
     }
 }
 
-/// cos and sin of k_n . x for every direction, from three sin/cos pairs and
-/// complex products.
-fn phases(k0: f64, n: &[[i32; 3]; 13], x: &Vec3) -> [(f64, f64); 13] {
+/// cos and sin of k_n . x for the thirteen DIRECTIONS, in their order, from
+/// three sin/cos pairs and nine complex products (no branch per direction).
+fn phases(k0: f64, x: &Vec3) -> [(f64, f64); 13] {
     let turns = k0 / std::f64::consts::TAU;
-    let e = [0, 1, 2].map(|i| {
+    let [ex, ey, ez] = [0, 1, 2].map(|i| {
         let (s, c) = sin_cos_turns(turns * x[i]);
         (c, s)
     });
-    let power = |i: usize, m: i32| -> (f64, f64) {
-        match m {
-            0 => (1.0, 0.0),
-            1 => e[i],
-            _ => (e[i].0, -e[i].1),
-        }
-    };
     let mul = |p: (f64, f64), q: (f64, f64)| (p.0 * q.0 - p.1 * q.1, p.0 * q.1 + p.1 * q.0);
-    let mut out = [(0.0, 0.0); 13];
-    for (o, m) in out.iter_mut().zip(n.iter()) {
-        *o = mul(mul(power(0, m[0]), power(1, m[1])), power(2, m[2]));
-    }
-    out
+    let conj = |p: (f64, f64)| (p.0, -p.1);
+    let (xy, x_y) = (mul(ex, ey), mul(ex, conj(ey)));
+    [
+        ex,
+        ey,
+        ez,
+        xy,
+        x_y,
+        mul(ex, ez),
+        mul(ex, conj(ez)),
+        mul(ey, ez),
+        mul(ey, conj(ez)),
+        mul(xy, ez),
+        mul(xy, conj(ez)),
+        mul(x_y, ez),
+        mul(x_y, conj(ez)),
+    ]
 }
 
 impl FieldAt {
     /// u_f(x), m/s.
     pub fn velocity(&self, x: &Vec3) -> Vec3 {
-        let ph = phases(self.k0, &self.n, x);
+        let ph = phases(self.k0, x);
         let mut u = Vec3::zeros();
         for ((c, s), (cos, sin)) in self.c.iter().zip(&self.s).zip(ph) {
             u += c * cos + s * sin;
@@ -305,7 +316,7 @@ impl FieldAt {
 
     /// The velocity gradient A_ij = du_i/dx_j at x, 1/s.
     pub fn gradient(&self, x: &Vec3) -> nalgebra::Matrix3<f64> {
-        let ph = phases(self.k0, &self.n, x);
+        let ph = phases(self.k0, x);
         let mut a = nalgebra::Matrix3::zeros();
         for (((n, c), s), (cos, sin)) in self.n.iter().zip(&self.c).zip(&self.s).zip(ph) {
             let kv = Vec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * self.k0;

@@ -14,11 +14,15 @@ import time
 binary, case, work, seeds = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 
 correlated = ['motion.model="correlated"']
+# Half the particles 9 um (tau_p about 5.8e-4 s): the box acceleration drifts the
+# sizes apart at (tau_9 - tau_5) a_b.
+bidisperse = ["particles.count=25000", "particles.second.count=25000", "particles.second.diameter_m=9e-6"]
 hot = ["gas.temperature_k=773.15", "gas.velocity_m_s=4.0", "particles.diameter_m=3e-6"]
 # name, overrides, end time (s), the dt ladder (s), largest to smallest
 POINTS = [
     ("baseline correlated, 5 um", correlated, 0.1, [2e-3, 1e-3, 5e-4, 2.5e-4]),
     ("baseline correlated, tracers", correlated + ["motion.tracer=true"], 0.1, [2e-3, 1e-3, 5e-4, 2.5e-4]),
+    ("baseline correlated, 5 + 9 um", correlated + bidisperse, 0.1, [2e-3, 1e-3, 5e-4]),
     ("baseline langevin, 5 um", [], 1e-3, [5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
     ("500 C 4 m/s correlated, 3 um", correlated + hot, 0.3, [1.5e-3, 7.5e-4, 3.75e-4]),
     ("500 C 4 m/s langevin, 3 um", hot, 1e-3, [5e-4, 2.5e-4, 1.25e-4, 5e-6]),
