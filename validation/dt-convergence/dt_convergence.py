@@ -25,7 +25,8 @@ POINTS = [
     ("baseline correlated, 5 + 9 um", correlated + bidisperse, 0.1, [2e-3, 1e-3, 5e-4]),
     ("baseline langevin, 5 um", [], 1e-3, [5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
     ("500 C 4 m/s correlated, 3 um", correlated + hot, 0.3, [1.5e-3, 7.5e-4, 3.75e-4]),
-    ("500 C 4 m/s langevin, 3 um", hot, 1e-3, [5e-4, 2.5e-4, 1.25e-4, 5e-6]),
+    # u' = 0.22 m/s here: at 5e-4 s the fastest particle of 5e4 moves half the box.
+    ("500 C 4 m/s langevin, 3 um", hot, 1e-3, [2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
 ]
 
 
@@ -74,6 +75,7 @@ seed_base = 1
 for name, overrides, end, ladder in POINTS:
     rows = []
     for k, dt in enumerate(ladder):
+        print(f"{name}: dt = {dt:g} s, seeds {seed_base}-{seed_base + seeds - 1}", file=sys.stderr)
         runs = [run(overrides, end, dt, seed_base + s, f"r{s}") for s in range(seeds)]
         seed_base += seeds
         rows.append((dt, stats(runs), runs[0]))
@@ -107,7 +109,7 @@ for name, overrides, end, ladder in POINTS:
             verdicts.append(verdict)
         print(f"| {dt:g} | {dt / tau_p:.3g} | {dt / t['kolmogorov_time_s']:.3g} | "
               + " | ".join(cells) + f" | {verdict} |")
-    print()
+    print(flush=True)
 passed = sum(v == "PASS" for v in verdicts)
 print(f"{passed} of {len(verdicts)} comparisons PASS; {time.time() - start:.0f} s wall "
       f"(`validation/dt-convergence/run.sh --seeds {seeds}`).")
