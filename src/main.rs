@@ -316,17 +316,41 @@ fn finish_run(
     }
     if !quiet {
         let s = sootpath::output::run_dir::summary(result);
+        let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+        // A count or frequency with its 95 % interval, as summary.json has them.
+        let count = |k: &str| {
+            let ci = &s["counts"][format!("{k}_ci95")];
+            format!("{} [{:.1}, {:.1}]", s["counts"][k], f(&ci[0]), f(&ci[1]))
+        };
+        let ci = |k: &str, show: fn(f64) -> String| {
+            let v = &s["frequencies"][format!("{k}_ci95")];
+            if v.is_null() {
+                "[undefined]".to_string()
+            } else {
+                format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
+            }
+        };
+        let stopped = if s["run"]["stopped_by"] == "run.stop_at_collisions" {
+            format!(
+                " (stopped by run.stop_at_collisions at t = {:.4e} s)",
+                f(&s["run"]["end_time_s"])
+            )
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{} steps, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} /m^3/s, f_a/f_c = {:.4}; \
-             d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
+            "{} steps{stopped}, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} {} /m^3/s, \
+             f_a/f_c = {:.4} {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
             s["run"]["steps"],
-            s["counts"]["collisions"],
-            s["counts"]["agglomerations"],
-            s["counts"]["friction_collisions"],
-            s["frequencies"]["f_c_per_m3_s"].as_f64().unwrap_or(f64::NAN),
-            s["frequencies"]["f_a_over_f_c"].as_f64().unwrap_or(f64::NAN),
-            s["particles"]["d_min_m"].as_f64().unwrap_or(f64::NAN) * 1e6,
-            s["particles"]["d_max_m"].as_f64().unwrap_or(f64::NAN) * 1e6,
+            count("collisions"),
+            count("agglomerations"),
+            count("friction_collisions"),
+            f(&s["frequencies"]["f_c_per_m3_s"]),
+            ci("f_c_per_m3_s", |v| format!("{v:.3e}")),
+            f(&s["frequencies"]["f_a_over_f_c"]),
+            ci("f_a_over_f_c", |v| format!("{v:.3}")),
+            f(&s["particles"]["d_min_m"]) * 1e6,
+            f(&s["particles"]["d_max_m"]) * 1e6,
             result.wall_time_s,
             out.display()
         );

@@ -20,6 +20,7 @@ use crate::physics::kinetic::{
     contact_g0, kinetic_collisions, mean_relative_speed, pair_sums, saffman_turner_collisions,
 };
 use crate::physics::turbulence::{fluent_estimate, Turbulence};
+use crate::physics::uncertainty::few_collisions_warning;
 use crate::progress::Progress;
 use crate::rng::{stream, Purpose};
 use crate::simulation::{
@@ -843,7 +844,7 @@ fn sample(sim: &Simulation, last: &Counts) -> Sample {
     }
 }
 
-/// Runs a case to its end time.
+/// Runs a case to its end time (or to run.stop_at_collisions).
 pub fn run(case: &Case, control: &RunControl) -> Result<RunResult, RunError> {
     run_observed(case, control, &mut |_| {})
 }
@@ -982,7 +983,9 @@ fn continue_run(
     let every = case.output_every();
     let checkpoint_every = case.checkpoint_every();
     let mut progress = control.progress.then(|| Progress::new(steps));
-    while run.sim.step < steps {
+    let stop_at = case.run.stop_at_collisions;
+    let reached = |sim: &Simulation| stop_at.is_some_and(|n| sim.counts.collisions >= n);
+    while run.sim.step < steps && !reached(&run.sim) {
         if control.interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
             let kept = match (control.checkpoint, checkpoint_every) {
                 (Some(path), Some(_)) if path.exists() => {
@@ -999,10 +1002,13 @@ fn continue_run(
         sim.advance().map_err(|e| RunError(e.0))?;
         observer(sim);
         let record = &mut run.record;
+        // A run stopped by its collision count ends on this step: the last
+        // sample and snapshot are taken here.
+        let last = if reached(sim) { sim.step } else { steps };
         if let Some(s) = &mut record.snapshotter {
-            s.take(sim, steps);
+            s.take(sim, last);
         }
-        if sim.step.is_multiple_of(every) || sim.step == steps {
+        if sim.step.is_multiple_of(every) || sim.step == last {
             record.samples.push(sample(sim, &record.last));
             record.snapshots.push(snapshot(sim, origin, width));
             record.last = sim.counts;
@@ -1011,7 +1017,7 @@ fn continue_run(
             p.update(sim, steps);
         }
         if let (Some(path), Some(k)) = (control.checkpoint, checkpoint_every) {
-            if run.sim.step.is_multiple_of(k) && run.sim.step < steps {
+            if run.sim.step.is_multiple_of(k) && run.sim.step < last {
                 write_checkpoint(&run.checkpoint(case), path)?;
             }
         }
@@ -1031,6 +1037,9 @@ fn continue_run(
             sim.counts.p12_above_one, sim.p12_max
         ));
     }
+    resolved
+        .warnings
+        .extend(few_collisions_warning(sim.counts.collisions, 1));
     Ok(RunResult {
         case: case.clone(),
         resolved,

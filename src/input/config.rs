@@ -321,6 +321,35 @@ pub struct RunSpec {
     /// --resume DIR` continues from the last one.
     #[serde(default)]
     pub checkpoint_interval_s: f64,
+    /// Collisions (a count) at which the run stops, at the end of the step
+    /// that reaches them, unless run.end_time_s comes first; absent: run to
+    /// the end time. Left out of the recorded case when absent, so run
+    /// directories written before the key existed still match their sweep.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "collision_target"
+    )]
+    pub stop_at_collisions: Option<u64>,
+}
+
+/// `run.stop_at_collisions`: a whole number of collisions (0 is refused by
+/// `validate`, which can name the key's meaning).
+fn collision_target<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+    struct Target;
+    impl serde::de::Visitor<'_> for Target {
+        type Value = u64;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a whole number of collisions, at least 1")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v).map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &self))
+        }
+    }
+    d.deserialize_any(Target).map(Some)
 }
 
 /// A seed from a TOML or JSON integer, or from a string of digits (the only
@@ -984,6 +1013,13 @@ impl Case {
                 "run.checkpoint_interval_s",
                 num(c),
                 "a non-negative interval in s (0 = no checkpoints)",
+            ));
+        }
+        if self.run.stop_at_collisions == Some(0) {
+            return Err(err(
+                "run.stop_at_collisions",
+                "0".into(),
+                "a whole number of collisions of at least 1 to stop at (leave the key out to run to run.end_time_s)",
             ));
         }
         Ok(())

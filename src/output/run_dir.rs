@@ -5,6 +5,7 @@
 
 use crate::lineage::{Fate, Merge};
 use crate::output::csv_text::{Record, TextRow};
+use crate::physics::uncertainty::{poisson_ci95, wilson_ci95};
 use crate::run::RunResult;
 use crate::simulation::{CollisionEvent, Outcome};
 use rayon::prelude::*;
@@ -549,6 +550,28 @@ fn lineage_rows(r: &RunResult) -> impl Iterator<Item = LineageRow> + '_ {
         })
 }
 
+/// The counts, each with its exact Poisson 95 % interval beside it as
+/// `<name>_ci95` = [low, high].
+fn counts_with_intervals(c: &crate::events::Counts) -> serde_json::Value {
+    let mut out = serde_json::Map::new();
+    if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(c) {
+        for (k, v) in fields {
+            let ci = v.as_u64().map(poisson_ci95);
+            out.insert(k.clone(), v);
+            if let Some(ci) = ci {
+                out.insert(format!("{k}_ci95"), json!(ci));
+            }
+        }
+    }
+    serde_json::Value::Object(out)
+}
+
+/// The Poisson 95 % interval of count `n`, scaled as its frequency is
+/// (the frequency of one event), so that it is the frequency's interval.
+fn scaled_ci95(n: u64, per_event: f64) -> [f64; 2] {
+    poisson_ci95(n).map(|v| v * per_event)
+}
+
 /// `summary.json`: the resolved inputs and every headline result, units in the names.
 pub fn summary(r: &RunResult) -> serde_json::Value {
     let sim = &r.sim;
@@ -593,16 +616,23 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "model": r.case.motion.model,
             "field": r.resolved.field,
         },
-        "counts": c,
+        "counts": counts_with_intervals(c),
         "frequencies": {
             "f_c_per_m3_s": per_volume_time(c.collisions),
+            "f_c_per_m3_s_ci95": scaled_ci95(c.collisions, per_volume_time(1)),
             "f_a_per_m3_s": per_volume_time(c.agglomerations),
+            "f_a_per_m3_s_ci95": scaled_ci95(c.agglomerations, per_volume_time(1)),
             "f_fc_per_m3_s": per_volume_time(c.friction_collisions),
+            "f_fc_per_m3_s_ci95": scaled_ci95(c.friction_collisions, per_volume_time(1)),
             "f_a_over_f_c": if c.collisions > 0 { c.agglomerations as f64 / c.collisions as f64 } else { f64::NAN },
+            "f_a_over_f_c_ci95": wilson_ci95(c.agglomerations, c.collisions),
             "f_c_per_particle_s": per_particle_time(c.collisions),
+            "f_c_per_particle_s_ci95": scaled_ci95(c.collisions, per_particle_time(1)),
             "f_a_per_particle_s": per_particle_time(c.agglomerations),
+            "f_a_per_particle_s_ci95": scaled_ci95(c.agglomerations, per_particle_time(1)),
             "f_fc_per_particle_s": per_particle_time(c.friction_collisions),
-            "note": "per_m3_s: events per box volume per simulated time; per_particle_s: events per initial particle per simulated time",
+            "f_fc_per_particle_s_ci95": scaled_ci95(c.friction_collisions, per_particle_time(1)),
+            "note": "per_m3_s: events per box volume per simulated time; per_particle_s: events per initial particle per simulated time; _ci95: the 95 % interval [low, high], exact Poisson of the count scaled as the frequency is (Wilson for f_a/f_c, null without collisions)",
         },
         "particles": {
             "initial": n0,
@@ -642,6 +672,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "threads": r.threads,
             "steps": sim.step,
             "end_time_s": t_end,
+            "stopped_by": if r.case.run.stop_at_collisions.is_some_and(|n| c.collisions >= n) { "run.stop_at_collisions" } else { "run.end_time_s" },
             "wall_time_s": r.wall_time_s,
             "stage_wall_time_s": sim.stage_times,
             "version": env!("CARGO_PKG_VERSION"),

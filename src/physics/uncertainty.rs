@@ -36,6 +36,80 @@ pub fn wilson_ci95(k: u64, n: u64) -> Option<[f64; 2]> {
     Some([(centre - half).max(0.0), (centre + half).min(1.0)])
 }
 
+/// A run or sweep point with fewer collisions than this is warned about: its
+/// f_c is known to no better than about +-40 % (95 %).
+pub const FEW_COLLISIONS: u64 = 30;
+
+/// The relative precision the warnings point to: a 95 % half-width of 10 %.
+pub const ADVISED_RELATIVE_CI: f64 = 0.1;
+
+/// The fewest events whose exact 95 % interval has a relative half-width of
+/// at most `rel` (0 < rel < 1): a little above (Z95 / rel)^2, where the normal
+/// approximation puts it (384.1 for 10 %), because the exact interval is
+/// slightly wider.
+pub fn count_for_relative_ci(rel: f64) -> u64 {
+    let mut n = ((Z95 / rel).powi(2).floor() as u64).max(1);
+    while relative_half_width(n) > rel {
+        n += 1;
+    }
+    n
+}
+
+/// The 95 % interval's half-width relative to the count, (high - low) / 2n;
+/// infinite for a count of 0 (nothing to be relative to).
+pub fn relative_half_width(n: u64) -> f64 {
+    if n == 0 {
+        return f64::INFINITY;
+    }
+    let [lo, hi] = poisson_ci95(n);
+    (hi - lo) / (2.0 * n as f64)
+}
+
+/// The warning for `collisions` counted over `runs` runs (1 for a single
+/// run), or None when there are at least [`FEW_COLLISIONS`]: how precise f_c
+/// is, and how many more seeds (or how much longer runs) would bring its
+/// interval to +-10 % (395 collisions), on the rate seen (on the interval's upper end when
+/// none was seen, so the advice is a lower bound then).
+pub fn few_collisions_warning(collisions: u64, runs: usize) -> Option<String> {
+    if collisions >= FEW_COLLISIONS || runs == 0 {
+        return None;
+    }
+    let need = count_for_relative_ci(ADVISED_RELATIVE_CI);
+    let runs_f = runs as f64;
+    let in_runs = if runs == 1 {
+        "in the run".to_string()
+    } else {
+        format!("over {runs} runs")
+    };
+    let [lo, hi] = poisson_ci95(collisions);
+    let (seen, about, what) = if collisions == 0 {
+        (hi, "at least about", format!(
+            "no collision {in_runs}: f_a/f_c is undefined and f_c only bounded (95 %: below {:.3} collisions per run)",
+            hi / runs_f
+        ))
+    } else {
+        let n = collisions as f64;
+        (
+            n,
+            "about",
+            format!(
+                "only {collisions} collision{} {in_runs}: f_c is known to -{:.0} %/+{:.0} % (95 %)",
+                if collisions == 1 { "" } else { "s" },
+                100.0 * (n - lo) / n,
+                100.0 * (hi - n) / n
+            ),
+        )
+    };
+    let more_seeds = ((need as f64 * runs_f / seen).ceil() - runs_f).max(1.0);
+    let longer = need as f64 / seen;
+    Some(format!(
+        "{what}; {about} {more_seeds:.0} more seed{} (or {} {about} {longer:.1} times longer) would reach +-{:.0} % ({need} collisions)",
+        if more_seeds == 1.0 { "" } else { "s" },
+        if runs == 1 { "a run" } else { "runs" },
+        100.0 * ADVISED_RELATIVE_CI
+    ))
+}
+
 /// The x in [lo, hi] where the increasing function f reaches `target`, by
 /// bisection to the last bits.
 fn solve_increasing(f: impl Fn(f64) -> f64, target: f64, mut lo: f64, mut hi: f64) -> f64 {
@@ -154,6 +228,40 @@ mod tests {
         let [l, h] = poisson_ci95(1_000_000);
         assert!((l - (1e6 - Z95 * 1e3)).abs() < 2.0, "{l}");
         assert!((h - (1e6 + Z95 * 1e3)).abs() < 3.0, "{h}");
+    }
+
+    #[test]
+    fn few_collisions_advice() {
+        // The normal approximation says (1.96 / 0.1)^2 = 384.1; the exact
+        // interval reaches +-10 % at 395.
+        assert_eq!(count_for_relative_ci(0.1), 395);
+        assert!(relative_half_width(395) <= 0.1 && relative_half_width(394) > 0.1);
+        assert!(relative_half_width(0).is_infinite());
+        assert_eq!(few_collisions_warning(30, 1), None);
+        // 5 collisions in 1 run: 395 / 5 = 79 times longer, 78 more seeds.
+        let w = few_collisions_warning(5, 1).unwrap();
+        assert!(w.contains("only 5 collisions in the run"), "{w}");
+        assert!(
+            w.contains("about 78 more seeds") && w.contains("a run about 79.0 times longer"),
+            "{w}"
+        );
+        // 6 over 4 runs (1.5 a run): 395 / 1.5 = 263.3 -> 264 runs, 260 more.
+        let w = few_collisions_warning(6, 4).unwrap();
+        assert!(
+            w.contains("over 4 runs") && w.contains("about 260 more seeds"),
+            "{w}"
+        );
+        assert!(w.contains("65.8 times longer"), "{w}");
+        // None in 2 runs: at most 3.689 in all, so at least 395 / 3.689 = 107.1 times.
+        let w = few_collisions_warning(0, 2).unwrap();
+        assert!(
+            w.contains("no collision over 2 runs") && w.contains("f_a/f_c is undefined"),
+            "{w}"
+        );
+        assert!(
+            w.contains("at least about 213 more seeds") && w.contains("107.1 times"),
+            "{w}"
+        );
     }
 
     #[test]
