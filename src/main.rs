@@ -439,6 +439,13 @@ fn sweep_command(
     let rows = sweep::collect(&sw, out)?;
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     sweep::write_tables(&sw, &rows, out)?;
+    // Points too imprecise to read, as a run's warnings are shown (also
+    // in stats.csv's `warning` column).
+    for p in sweep::point_stats(&sw, &rows) {
+        if let Some(w) = &p.warning {
+            eprintln!("warning: point {}: {w}", p.point);
+        }
+    }
     let figures = sootpath::study::plot::draw_figures(&sw, &rows, out)?;
     let ok = rows
         .iter()

@@ -459,8 +459,11 @@ x = "gas.velocity_m_s"
         legend_x > tick_x,
         "legend at {legend_x}, tick 2 at {tick_x}"
     );
-    // The caption says what the error bars are, and marks zeros and laminar points.
-    assert!(contains("±1 sample standard deviation"), "{t:?}");
+    // The caption says what the error bars are (the pooled 95 % intervals),
+    // that points have few collisions, and marks zeros and laminar points.
+    assert!(contains("error bars (capped): 95 %"), "{t:?}");
+    assert!(contains("exact Poisson of the total count"), "{t:?}");
+    assert!(contains("points with fewer than 30 collisions"), "{t:?}");
     assert!(contains("▽ on the bottom axis: a value of 0"), "{t:?}");
     assert!(contains("laminar"), "{t:?}");
     // Size as asked: two panels of 5 x 4 inches at 80 dpi.

@@ -437,23 +437,47 @@ pub enum Style {
     Dashed,
 }
 
-/// A point: x, mean y, its standard deviation (NaN: none), laminar flow there.
+/// A point: x, y, the ends of its error bar (NaN: none), laminar flow there.
 #[derive(Debug, Clone, Copy)]
 pub struct Pt {
     pub x: f64,
     pub y: f64,
-    pub sd: f64,
+    pub lo: f64,
+    pub hi: f64,
     pub laminar: bool,
 }
 
 impl Pt {
+    /// A point with a bar of +-sd (none where sd is NaN or 0).
     pub fn new(x: f64, y: f64, sd: f64) -> Pt {
+        let sd = if sd.is_finite() && sd > 0.0 {
+            sd
+        } else {
+            f64::NAN
+        };
         Pt {
             x,
             y,
-            sd,
+            lo: y - sd,
+            hi: y + sd,
             laminar: false,
         }
+    }
+
+    /// A pooled value and its 95 % interval (none: an undefined point).
+    pub fn pooled(x: f64, pooled: Option<(f64, [f64; 2])>) -> Pt {
+        let (y, [lo, hi]) = pooled.unwrap_or((f64::NAN, [f64::NAN; 2]));
+        Pt {
+            x,
+            y,
+            lo,
+            hi,
+            laminar: false,
+        }
+    }
+
+    fn has_bar(&self) -> bool {
+        self.hi.is_finite() && self.lo.is_finite() && self.hi > self.lo
     }
 }
 
@@ -522,8 +546,11 @@ impl Panel {
         });
         let y = self.y_axis.clone().unwrap_or_else(|| {
             let ys = pts().flat_map(|p| {
-                let sd = if p.sd.is_finite() { p.sd } else { 0.0 };
-                [p.y, p.y + sd, p.y - sd]
+                if p.has_bar() {
+                    [p.y, p.lo, p.hi]
+                } else {
+                    [p.y; 3]
+                }
             });
             Axis::fit(ys, self.log_y, self.y_from_zero)
         });
@@ -781,12 +808,12 @@ where
             Style::Scatter => {}
         }
         // Error bars: a vertical line with a cap at each end.
-        for q in s.points.iter().filter(|q| q.sd.is_finite() && q.sd > 0.0) {
+        for q in s.points.iter().filter(|q| q.has_bar()) {
             let (Some(x), Some(_)) = (xa.at(q.x), to(q)) else {
                 continue;
             };
-            let hi = ya.at(q.y + q.sd);
-            let lo = ya.at(q.y - q.sd).unwrap_or(floor).max(floor);
+            let hi = ya.at(q.hi);
+            let lo = ya.at(q.lo).unwrap_or(floor).max(floor);
             let Some(hi) = hi else { continue };
             chart.draw_series(std::iter::once(PathElement::new(
                 vec![(x, lo), (x, hi)],
@@ -1078,18 +1105,36 @@ fn replicates_text(points: &[&PointStats]) -> String {
     format!("{n} replicate{}", if hi == 1 { "" } else { "s" })
 }
 
-/// The caption lines about error bars, zeros and laminar points.
-fn caption(fig: &Figure, what: &str, points: &[&PointStats]) -> Vec<String> {
+/// What a figure's error bars are.
+#[derive(Clone, Copy, PartialEq)]
+enum Bars {
+    /// ±1 sample standard deviation over the replicates.
+    Spread,
+    /// The pooled 95 % interval of a count or frequency (f_a/f_c: Wilson).
+    Pooled,
+}
+
+/// The caption lines about error bars, few collisions, zeros and laminar points.
+fn caption(fig: &Figure, what: &str, points: &[&PointStats], bars: Bars) -> Vec<String> {
     let mut lines = Vec::new();
     let reps = replicates_text(points);
     let single = points.iter().all(|p| p.ok < 2);
-    lines.push(if single {
-        format!("{what}: one run per point ({reps}): no error bars.")
-    } else {
-        format!(
+    lines.push(match bars {
+        Bars::Spread if single => format!("{what}: one run per point ({reps}): no error bars."),
+        Bars::Spread => format!(
             "{what}: mean over {reps} per point (seeds base_seed + r); error bars (capped): ±1 sample standard deviation (n − 1) over the replicates."
-        )
+        ),
+        Bars::Pooled => format!(
+            "{what}: pooled over {reps} per point (seeds base_seed + r: total count over total box volume × time); error bars (capped): 95 % interval, exact Poisson of the total count (f_a/f_c: Wilson of summed agglomerations over summed collisions)."
+        ),
     });
+    let few = points.iter().filter(|p| p.warning.is_some()).count();
+    if few > 0 {
+        lines.push(format!(
+            "{few} point{} with fewer than 30 collisions in all: see the `warning` column of stats.csv for the seeds that would reach ±10 %.",
+            if few == 1 { "" } else { "s" }
+        ));
+    }
     let zeros = fig.panels.iter().any(|p| {
         p.series.iter().any(|s| {
             matches!(s.style, Style::Line | Style::Scatter)
@@ -1173,12 +1218,9 @@ pub fn frequencies_figure(sweep: &Sweep, stats: &[PointStats], f: &FigureSpec) -
                 label: format!("{prefix}{name}"),
                 points: pts
                     .iter()
-                    .map(|(x, p)| {
-                        let (mu, sd) = p.metric(metric);
-                        Pt {
-                            laminar: p.laminar,
-                            ..Pt::new(*x, mu, sd)
-                        }
+                    .map(|(x, p)| Pt {
+                        laminar: p.laminar,
+                        ..Pt::pooled(*x, p.pooled(metric))
                     })
                     .collect(),
                 style: Style::Line,
@@ -1191,12 +1233,9 @@ pub fn frequencies_figure(sweep: &Sweep, stats: &[PointStats], f: &FigureSpec) -
             label: label.clone(),
             points: pts
                 .iter()
-                .map(|(x, p)| {
-                    let (mu, sd) = p.metric("f_a_over_f_c");
-                    Pt {
-                        laminar: p.laminar,
-                        ..Pt::new(*x, mu, sd)
-                    }
+                .map(|(x, p)| Pt {
+                    laminar: p.laminar,
+                    ..Pt::pooled(*x, p.pooled("f_a_over_f_c"))
                 })
                 .collect(),
             style: Style::Line,
@@ -1207,7 +1246,7 @@ pub fn frequencies_figure(sweep: &Sweep, stats: &[PointStats], f: &FigureSpec) -
     let default = format!("Collision frequencies against {}", xn.name);
     let mut fig = figure(f, title(sweep, f, &default, ""), vec![freq, ratio], 2);
     let used: Vec<&PointStats> = sel.iter().map(|s| s.2).collect();
-    fig.caption = caption(&fig, "Points", &used);
+    fig.caption = caption(&fig, "Points", &used, Bars::Pooled);
     fig
 }
 
@@ -1338,7 +1377,7 @@ pub fn size_figure(
         fig.panel_in = (f.width_in * 0.6, f.height_in * 0.75);
         fig
     };
-    fig.caption = caption(&fig, "Steps", &used);
+    fig.caption = caption(&fig, "Steps", &used, Bars::Spread);
     if fig.panels.len() > 1 {
         fig.caption.push(format!(
             "Grey area: {} (the first panel), for comparison.",
@@ -1420,12 +1459,12 @@ pub fn stokes_figure(
             None => "all points".into(),
         };
         let (x, _) = p.metric("stk_eq12");
-        let (y, s) = p.metric("f_a_over_f_c");
-        groups.entry(label).or_default().push(Pt {
+        let pt = Pt {
             laminar: p.laminar,
-            ..Pt::new(x, y, s)
-        });
-        all.push((x, y));
+            ..Pt::pooled(x, p.pooled("f_a_over_f_c"))
+        };
+        all.push((x, pt.y));
+        groups.entry(label).or_default().push(pt);
         used.push(p);
     }
     let fit = power_fit(&all);
@@ -1464,7 +1503,12 @@ pub fn stokes_figure(
     }
     let default = "f_a/f_c against the Stokes number";
     let mut fig = figure(f, title(sweep, f, default, ""), vec![panel], 1);
-    fig.caption = caption(&fig, "Points (one per parameter point)", &used);
+    fig.caption = caption(
+        &fig,
+        "Points (one per parameter point)",
+        &used,
+        Bars::Pooled,
+    );
     if fit.is_some() {
         fig.caption.push(
             "Dashed: least-squares power law in log-log over all points, drawn where 0 < f_a/f_c ≤ 1."

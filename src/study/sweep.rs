@@ -2,8 +2,9 @@
 //! the dotted case keys to vary, one at a time or as a full product, with
 //! replicates whose seeds follow from a base seed. Every case is an ordinary
 //! run written to its own run directory `DIR/runs/<name>/`; the tables
-//! `results.csv` (one row per run) and `stats.csv` (mean and standard
-//! deviation over replicates per parameter point) are rebuilt from those run
+//! `results.csv` (one row per run) and `stats.csv` (mean, standard
+//! deviation and error over replicates per parameter point, and the pooled
+//! 95 % interval of every count and frequency) are rebuilt from those run
 //! directories, so a sweep resumes where it stopped and can be spread over a
 //! job array (`--index`) and collected afterwards (`--collect`).
 //!
@@ -15,6 +16,7 @@
 //! resolves to now is refused by name, or rerun with `--force`.
 
 use crate::input::config::Case;
+use crate::physics::uncertainty::{few_collisions_warning, poisson_ci95, wilson_ci95};
 use crate::run::{run, RunControl};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
@@ -1113,6 +1115,7 @@ pub const METRICS: &[(&str, &str, f64)] = &[
     ("epsilon_m2_s3", "turbulence.epsilon_m2_s3", 1.0),
     ("reynolds_number", "turbulence.reynolds_number", 1.0),
     ("volume_fraction", "particles.volume_fraction_initial", 1.0),
+    ("particles_initial", "particles.initial", 1.0),
     ("particles_final", "particles.final", 1.0),
     ("d_min_um", "particles.d_min_m", 1e6),
     ("d_max_um", "particles.d_max_m", 1e6),
@@ -1125,8 +1128,68 @@ pub const METRICS: &[(&str, &str, f64)] = &[
         "growth_paths.largest.absorbed_total",
         1.0,
     ),
+    ("domain_edge_m", "case.domain.edge_m", 1.0),
+    ("end_time_s", "run.end_time_s", 1.0),
     ("wall_time_s", "run.wall_time_s", 1.0),
 ];
+
+/// How a metric of METRICS pools over a parameter point's runs into one
+/// estimate with a 95 % interval (docs/model.md section 7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pool {
+    /// A count: the point's total, its exact Poisson interval, per run.
+    Count,
+    /// The count named, per box volume (domain_edge_m cubed) and simulated time.
+    PerVolumeTime(&'static str),
+    /// The count named, per initial particle and simulated time.
+    PerParticleTime(&'static str),
+    /// f_a/f_c: Wilson interval of the summed agglomerations over the summed collisions.
+    Ratio(&'static str, &'static str),
+}
+
+/// How metric `name` pools, or None for a number that is not a count
+/// (Stokes numbers, sizes, times: mean, spread and standard error only).
+pub fn pooling(name: &str) -> Option<Pool> {
+    Some(match name {
+        "collisions"
+        | "agglomerations"
+        | "friction_collisions"
+        | "friction_sliding"
+        | "friction_non_sliding"
+        | "paper_rejected_contacts" => Pool::Count,
+        "f_c_per_m3_s" => Pool::PerVolumeTime("collisions"),
+        "f_a_per_m3_s" => Pool::PerVolumeTime("agglomerations"),
+        "f_fc_per_m3_s" => Pool::PerVolumeTime("friction_collisions"),
+        "f_c_per_particle_s" => Pool::PerParticleTime("collisions"),
+        "f_a_over_f_c" => Pool::Ratio("agglomerations", "collisions"),
+        _ => return None,
+    })
+}
+
+/// A pooled estimate and its 95 % interval [low, high].
+pub type Pooled = (f64, [f64; 2]);
+
+/// Counts over exposures (one per run: 1 for a count per run, volume times
+/// time for a frequency) pooled: the total count over the total exposure,
+/// with the exact Poisson interval of the total scaled the same way. Runs
+/// without events count in full. None without runs.
+pub fn pool_rate(counts: &[u64], exposures: &[f64]) -> Option<Pooled> {
+    let exposure: f64 = exposures.iter().sum();
+    if counts.is_empty() || exposure.is_nan() || exposure <= 0.0 {
+        return None;
+    }
+    let total: u64 = counts.iter().sum();
+    let [lo, hi] = poisson_ci95(total);
+    Some((total as f64 / exposure, [lo / exposure, hi / exposure]))
+}
+
+/// A proportion pooled over runs: the summed successes over the summed
+/// trials, with its Wilson interval; None when no run had a trial (f_a/f_c
+/// of a point without collisions is undefined, not 0 or 1).
+pub fn pool_ratio(k: &[u64], n: &[u64]) -> Option<Pooled> {
+    let (k, n): (u64, u64) = (k.iter().sum(), n.iter().sum());
+    wilson_ci95(k, n).map(|ci| (k as f64 / n as f64, ci))
+}
 
 /// A case and what its run directory says.
 #[derive(Debug, Clone)]
@@ -1211,6 +1274,22 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
+/// One metric over a point's finished runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricStats {
+    /// Mean, sample standard deviation and standard error of the mean
+    /// (std / sqrt(n)) over the runs where the number is defined.
+    pub mean: f64,
+    pub std: f64,
+    pub stderr: f64,
+    /// Runs that gave a value (f_a/f_c: those with a collision).
+    pub n: usize,
+    /// The pooled estimate and its 95 % interval over all finished runs, for
+    /// counts and frequencies (see [`pooling`]); None for other numbers, and
+    /// where undefined.
+    pub pooled: Option<Pooled>,
+}
+
 /// A parameter point's statistics over its finished replicates.
 #[derive(Debug, Clone)]
 pub struct PointStats {
@@ -1221,17 +1300,86 @@ pub struct PointStats {
     pub failed: usize,
     pub pending: usize,
     pub laminar: bool,
-    /// (mean, std) per METRICS entry.
-    pub metrics: Vec<(f64, f64)>,
+    /// Per METRICS entry.
+    pub metrics: Vec<MetricStats>,
+    /// Collisions over all finished runs of the point.
+    pub collisions_total: u64,
+    /// Why the point's numbers are imprecise (fewer than 30 collisions in all), if they are.
+    pub warning: Option<String>,
 }
 
 impl PointStats {
+    /// (mean, std) of a metric over the replicates.
     pub fn metric(&self, name: &str) -> (f64, f64) {
+        self.stats(name)
+            .map_or((f64::NAN, f64::NAN), |m| (m.mean, m.std))
+    }
+
+    pub fn stats(&self, name: &str) -> Option<&MetricStats> {
         METRICS
             .iter()
             .position(|m| m.0 == name)
-            .map_or((f64::NAN, f64::NAN), |i| self.metrics[i])
+            .map(|i| &self.metrics[i])
     }
+
+    /// The pooled estimate of a count or frequency and its 95 % interval.
+    pub fn pooled(&self, name: &str) -> Option<Pooled> {
+        self.stats(name).and_then(|m| m.pooled)
+    }
+}
+
+/// The statistics of every metric over `runs` (finished runs of one point).
+pub fn metric_stats(runs: &[&Row]) -> Vec<MetricStats> {
+    let column = |name: &str| -> Vec<f64> {
+        let i = METRICS.iter().position(|m| m.0 == name).expect("a metric");
+        runs.iter().map(|r| r.metrics[i]).collect()
+    };
+    // A count as read back from summary.json (a whole number; a missing one
+    // leaves the pool undefined rather than counting as 0).
+    let counts = |name: &str| -> Option<Vec<u64>> {
+        column(name)
+            .into_iter()
+            .map(|v| (v.is_finite() && v >= 0.0).then_some(v as u64))
+            .collect()
+    };
+    let times = column("end_time_s");
+    let exposure =
+        |per: &[f64]| -> Vec<f64> { per.iter().zip(&times).map(|(a, t)| a * t).collect() };
+    let volumes: Vec<f64> = column("domain_edge_m").iter().map(|e| e.powi(3)).collect();
+    let particles = column("particles_initial");
+    (0..METRICS.len())
+        .map(|m| {
+            let v: Vec<f64> = runs
+                .iter()
+                .map(|r| r.metrics[m])
+                .filter(|x| x.is_finite())
+                .collect();
+            let (mean, std) = mean_std(&v);
+            let pooled = match pooling(METRICS[m].0) {
+                None => None,
+                Some(Pool::Count) => {
+                    counts(METRICS[m].0).and_then(|c| pool_rate(&c, &vec![1.0; c.len()]))
+                }
+                Some(Pool::PerVolumeTime(c)) => {
+                    counts(c).and_then(|c| pool_rate(&c, &exposure(&volumes)))
+                }
+                Some(Pool::PerParticleTime(c)) => {
+                    counts(c).and_then(|c| pool_rate(&c, &exposure(&particles)))
+                }
+                Some(Pool::Ratio(k, n)) => match (counts(k), counts(n)) {
+                    (Some(k), Some(n)) => pool_ratio(&k, &n),
+                    _ => None,
+                },
+            };
+            MetricStats {
+                mean,
+                std,
+                stderr: std / (v.len() as f64).sqrt(),
+                n: v.len(),
+                pooled,
+            }
+        })
+        .collect()
 }
 
 /// Groups rows by parameter point, in case order.
@@ -1249,7 +1397,16 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
         .into_iter()
         .map(|p| {
             let g = &groups[&p];
-            let ok: Vec<&&Row> = g.iter().filter(|r| r.status == Status::Ok).collect();
+            let ok: Vec<&Row> = g
+                .iter()
+                .copied()
+                .filter(|r| r.status == Status::Ok)
+                .collect();
+            let collisions_total = ok
+                .iter()
+                .map(|r| r.metric("collisions"))
+                .filter(|c| c.is_finite())
+                .sum::<f64>() as u64;
             PointStats {
                 first_case: g[0].case,
                 ok: ok.len(),
@@ -1263,16 +1420,9 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
                     .filter(|r| matches!(r.status, Status::Pending | Status::Changed(_)))
                     .count(),
                 laminar: ok.iter().any(|r| r.laminar),
-                metrics: (0..METRICS.len())
-                    .map(|m| {
-                        let v: Vec<f64> = ok
-                            .iter()
-                            .map(|r| r.metrics[m])
-                            .filter(|x| x.is_finite())
-                            .collect();
-                        mean_std(&v)
-                    })
-                    .collect(),
+                metrics: metric_stats(&ok),
+                collisions_total,
+                warning: few_collisions_warning(collisions_total, ok.len()),
                 point: p,
             }
         })
@@ -1283,11 +1433,13 @@ fn csv_err(path: &Path) -> impl Fn(csv::Error) -> String + '_ {
     move |e| format!("cannot write {}: {e}", path.display())
 }
 
+/// A number for a table cell; empty where it is undefined (f_a/f_c without
+/// collisions, a spread of one run).
 fn num_cell(v: f64) -> String {
     if v.is_finite() {
         format!("{v}")
     } else {
-        "NaN".into()
+        String::new()
     }
 }
 
@@ -1333,9 +1485,16 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
     header.extend(sweep.keys.iter().cloned());
     header.extend(["runs_ok", "runs_failed", "runs_pending", "laminar"].map(String::from));
     for m in METRICS {
-        header.push(format!("{}_mean", m.0));
-        header.push(format!("{}_std", m.0));
+        for part in ["mean", "std", "stderr", "n"] {
+            header.push(format!("{}_{part}", m.0));
+        }
+        if pooling(m.0).is_some() {
+            for part in ["pooled", "pooled_ci95_low", "pooled_ci95_high"] {
+                header.push(format!("{}_{part}", m.0));
+            }
+        }
     }
+    header.push("warning".into());
     w.write_record(&header).map_err(&e)?;
     for p in point_stats(sweep, rows) {
         let mut rec = vec![p.point.clone()];
@@ -1346,10 +1505,19 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
             p.pending.to_string(),
             p.laminar.to_string(),
         ]);
-        for &(m, s) in &p.metrics {
-            rec.push(num_cell(m));
-            rec.push(num_cell(s));
+        for (m, st) in METRICS.iter().zip(&p.metrics) {
+            rec.extend([
+                num_cell(st.mean),
+                num_cell(st.std),
+                num_cell(st.stderr),
+                st.n.to_string(),
+            ]);
+            if pooling(m.0).is_some() {
+                let (v, [lo, hi]) = st.pooled.unwrap_or((f64::NAN, [f64::NAN; 2]));
+                rec.extend([num_cell(v), num_cell(lo), num_cell(hi)]);
+            }
         }
+        rec.push(p.warning.clone().unwrap_or_default());
         w.write_record(&rec).map_err(&e)?;
     }
     w.flush()
