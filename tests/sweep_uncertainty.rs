@@ -170,3 +170,147 @@ x = "particles.count"
     assert!(svg.contains("exact Poisson of the total count"));
     assert!(svg.contains("2 points with fewer than 30 collisions"));
 }
+
+/// results.csv without its wall-time column (the one number a rerun changes).
+fn results_without_wall_time(out: &Path) -> Vec<Vec<(String, String)>> {
+    read_csv(&out.join("results.csv"))
+        .into_iter()
+        .map(|r| {
+            let mut v: Vec<(String, String)> =
+                r.into_iter().filter(|(k, _)| k != "wall_time_s").collect();
+            v.sort();
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn adaptive_replicates_reach_the_target_or_the_maximum() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_sweep(
+        dir.path(),
+        r#"set = ["run.end_time_s=5e-5", "output.interval_s=2.5e-5"]
+replicates = 2
+target_relative_ci = 0.2
+max_replicates = 12
+mode = "product"
+[vary]
+"particles.count" = [3000, 8000]
+"#,
+    );
+    let s = Sweep::load(&path, &[]).unwrap();
+    // Every replicate a point may get is a case, in replicate order.
+    assert_eq!(s.cases.len(), 24);
+    let out = dir.path().join("out");
+    let o = sweep::run_sweep(&s, &out, &control(2)).unwrap();
+    let rows = sweep::collect(&s, &out).unwrap();
+    assert_eq!(o.ran, rows.len());
+    assert!(rows.iter().all(|r| r.status == sweep::Status::Ok));
+    sweep::write_tables(&s, &rows, &out).unwrap();
+    let results = read_csv(&out.join("results.csv"));
+    let stats = read_csv(&out.join("stats.csv"));
+    // 20 % on f_c takes 102 collisions (the exact interval).
+    assert_eq!(
+        sootpath::physics::uncertainty::count_for_relative_ci(0.2),
+        102
+    );
+    for st in &stats {
+        let runs: Vec<_> = results
+            .iter()
+            .filter(|r| r["point"] == st["point"])
+            .collect();
+        let n = runs.len();
+        assert_eq!(st["runs_ok"], n.to_string());
+        // The first n seeds, base_seed + r.
+        let seeds: Vec<u64> = runs.iter().map(|r| r["seed"].parse().unwrap()).collect();
+        assert_eq!(seeds, (1..=n as u64).collect::<Vec<_>>());
+        let coll: Vec<u64> = runs
+            .iter()
+            .map(|r| r["collisions"].parse::<f64>().unwrap() as u64)
+            .collect();
+        let total: u64 = coll.iter().sum();
+        let first_two: u64 = coll[..2].iter().sum();
+        // The first two runs were not enough: replicates were added.
+        assert!(
+            sootpath::physics::uncertainty::relative_half_width(first_two) > 0.2,
+            "{}: {coll:?}",
+            st["point"]
+        );
+        let [lo, hi] = poisson_ci95(total);
+        let reached = (hi - lo) / (2.0 * total as f64);
+        if n < 12 {
+            assert!(reached <= 0.2, "{}: {n} runs, +-{reached}", st["point"]);
+        } else {
+            assert!(reached > 0.2, "{}: {coll:?}", st["point"]);
+            assert!(
+                st["warning"].contains("max_replicates = 12 reached"),
+                "{}",
+                st["warning"]
+            );
+        }
+    }
+    let sizes: Vec<usize> = stats
+        .iter()
+        .map(|st| st["runs_ok"].parse().unwrap())
+        .collect();
+    assert!(
+        sizes.contains(&12) && sizes.iter().any(|&n| n < 12),
+        "{sizes:?}"
+    );
+    // Rerun: nothing more to do.
+    let again = sweep::run_sweep(&s, &out, &control(2)).unwrap();
+    assert_eq!((again.ran, again.skipped), (0, rows.len()));
+    // One thread, all cases one after the other: the same runs and results.
+    let one = dir.path().join("one");
+    let mut c = control(1);
+    c.quiet = true;
+    sweep::run_sweep(&s, &one, &c).unwrap();
+    let rows1 = sweep::collect(&s, &one).unwrap();
+    sweep::write_tables(&s, &rows1, &one).unwrap();
+    assert_eq!(
+        results_without_wall_time(&out),
+        results_without_wall_time(&one)
+    );
+    // A job-array task cannot know which cases an adaptive sweep needs.
+    let mut c = control(1);
+    c.only = Some(0);
+    let e = sweep::run_sweep(&s, &dir.path().join("array"), &c).unwrap_err();
+    assert!(
+        e.contains("--index 0") && e.contains("target_relative_ci"),
+        "{e}"
+    );
+}
+
+#[test]
+fn adaptive_keys_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, expect) in [
+        ("target_relative_ci = 0.03", "needs `max_replicates`"),
+        (
+            "max_replicates = 5",
+            "applies only with `target_relative_ci`",
+        ),
+        (
+            "target_relative_ci = 1.5\nmax_replicates = 5",
+            "value 1.5 is invalid",
+        ),
+        (
+            "target_relative_ci = 0\nmax_replicates = 5",
+            "above 0 and below 1",
+        ),
+        (
+            "replicates = 4\ntarget_relative_ci = 0.1\nmax_replicates = 3",
+            "expected at least `replicates` = 4",
+        ),
+    ] {
+        let path = write_sweep(
+            dir.path(),
+            &format!("{body}\n[vary]\n\"particles.count\" = [400]\n"),
+        );
+        let e = Sweep::load(&path, &[]).unwrap_err();
+        assert!(
+            e.contains("sweep.toml: key `") && e.contains(expect),
+            "{body}: {e}"
+        );
+    }
+}

@@ -16,7 +16,9 @@
 //! resolves to now is refused by name, or rerun with `--force`.
 
 use crate::input::config::Case;
-use crate::physics::uncertainty::{few_collisions_warning, poisson_ci95, wilson_ci95};
+use crate::physics::uncertainty::{
+    count_for_relative_ci, few_collisions_warning, poisson_ci95, relative_half_width, wilson_ci95,
+};
 use crate::run::{run, RunControl};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
@@ -108,6 +110,15 @@ pub struct SweepSpec {
     /// Runs per parameter point; replicate r has seed base_seed + r.
     #[serde(default = "one")]
     pub replicates: u32,
+    /// Adaptive replicates: each parameter point gets more replicates (after
+    /// its first `replicates`) until the 95 % interval of its pooled f_c has a
+    /// half-width of at most this fraction of f_c (a ratio, e.g. 0.03 for
+    /// +-3 %), or until `max_replicates`.
+    #[serde(default)]
+    pub target_relative_ci: Option<f64>,
+    /// The most replicates per point with `target_relative_ci` (a count of runs).
+    #[serde(default)]
+    pub max_replicates: Option<u32>,
     /// First seed; default: the base case's run.seed.
     #[serde(default)]
     pub base_seed: Option<u64>,
@@ -299,6 +310,46 @@ impl Sweep {
                 "value 0 is invalid: expected at least 1 run per parameter point".into(),
             ));
         }
+        match (spec.target_relative_ci, spec.max_replicates) {
+            (None, None) => {}
+            (Some(t), _) if !(t > 0.0 && t < 1.0) => {
+                return Err(err(
+                    "target_relative_ci",
+                    format!(
+                        "value {t} is invalid: expected the relative half-width of the pooled f_c 95 % \
+                         interval to reach, above 0 and below 1 (e.g. 0.03 for +-3 %)"
+                    ),
+                ))
+            }
+            (Some(_), None) => {
+                return Err(err(
+                    "target_relative_ci",
+                    "needs `max_replicates`: the most runs per parameter point, so that a point \
+                     whose collisions are rare cannot run without end"
+                        .into(),
+                ))
+            }
+            (None, Some(m)) => {
+                return Err(err(
+                    "max_replicates",
+                    format!(
+                        "value {m} applies only with `target_relative_ci`: expected that key too, or \
+                         `replicates` alone for a fixed number of runs per point"
+                    ),
+                ))
+            }
+            (Some(_), Some(m)) if m < spec.replicates => {
+                return Err(err(
+                    "max_replicates",
+                    format!(
+                        "value {m} is invalid: expected at least `replicates` = {} (the runs every point \
+                         starts with)",
+                        spec.replicates
+                    ),
+                ))
+            }
+            (Some(_), Some(_)) => {}
+        }
         let dir = path.parent().unwrap_or(Path::new(""));
         let base_path = dir.join(&spec.base);
         // Seeds follow the sweep's rules (base_seed + replicate, or a varied
@@ -375,6 +426,14 @@ impl Sweep {
                 ),
             ));
         }
+        if seed_varied && spec.target_relative_ci.is_some() {
+            return Err(err(
+                "target_relative_ci",
+                "cannot be combined with run.seed in [vary] or [linked]: replicates are added with \
+                 seeds base_seed + r"
+                    .into(),
+            ));
+        }
         if seed_varied && spec.base_seed.is_some() {
             return Err(err(
                 "base_seed",
@@ -447,7 +506,9 @@ impl Sweep {
             if !seen_points.insert(point.clone()) {
                 continue;
             }
-            for r in 0..spec.replicates {
+            // An adaptive sweep lists every replicate a point may get; which
+            // of them run follows from the results (`needed_cases`).
+            for r in 0..spec.max_replicates.unwrap_or(spec.replicates) {
                 let mut overrides = fixed.clone();
                 overrides.extend(pairs.iter().map(|(k, v)| format!("{k}={v}")));
                 if !seed_varied {
@@ -559,6 +620,11 @@ impl Sweep {
             }
         }
         Ok(())
+    }
+
+    /// Whether replicates are added until a precision (`target_relative_ci`).
+    pub fn adaptive(&self) -> bool {
+        self.spec.target_relative_ci.is_some()
     }
 
     /// Position of a key in `keys`.
@@ -683,6 +749,8 @@ impl Sweep {
             "sweep_text": read(&self.path)?,
             "set": extra_set,
             "replicates": self.spec.replicates,
+            "target_relative_ci": self.spec.target_relative_ci,
+            "max_replicates": self.spec.max_replicates,
             "base_file": canonical(&self.base_path).display().to_string(),
             "base_text": read(&self.base_path)?,
             "case_0_resolved": base,
@@ -881,10 +949,67 @@ pub fn run_sweep_with(
     // Everything that can be refused is refused before the disk is touched.
     sweep.check_index(control.only)?;
     check_dir(sweep, out, control.force, false)?;
-    let selected: Vec<&SweepCase> = match control.only {
-        Some(i) => vec![&sweep.cases[i]],
-        None => sweep.cases.iter().collect(),
-    };
+    if !sweep.adaptive() {
+        let selected: Vec<&SweepCase> = match control.only {
+            Some(i) => vec![&sweep.cases[i]],
+            None => sweep.cases.iter().collect(),
+        };
+        return run_cases(sweep, out, control, extra_set, selected);
+    }
+    if let Some(i) = control.only {
+        return Err(format!(
+            "--index {i}: the sweep {} adds replicates until target_relative_ci is reached, so which \
+             cases run depends on the results of the earlier ones, which a job-array task cannot know; \
+             run it without --index (threads are shared out between its cases), or use a fixed \
+             `replicates` without target_relative_ci for a job array",
+            sweep.path.display()
+        ));
+    }
+    // Rounds: run what the finished cases ask for next, until nothing more is
+    // asked for (or a case fails, or Ctrl-C).
+    let mut total: Option<SweepOutcome> = None;
+    loop {
+        let rows = collect(sweep, out)?;
+        let todo: Vec<&SweepCase> = rows
+            .iter()
+            .filter(|r| r.status != Status::Ok)
+            .map(|r| &sweep.cases[r.case])
+            .collect();
+        if todo.is_empty() && total.is_some() {
+            break;
+        }
+        let finished = rows.len() - todo.len();
+        let o = run_cases(sweep, out, control, extra_set, todo)?;
+        let last = o.ran == 0 || o.interrupted || !o.failed.is_empty();
+        total = Some(match total {
+            None => SweepOutcome {
+                skipped: finished,
+                ..o
+            },
+            Some(mut t) => {
+                t.ran += o.ran;
+                t.failed.extend(o.failed);
+                t.interrupted |= o.interrupted;
+                t.rerun_changed.extend(o.rerun_changed);
+                t
+            }
+        });
+        if last {
+            break;
+        }
+    }
+    Ok(total.unwrap_or_default())
+}
+
+/// Runs the `selected` cases that have no finished run directory (or whose
+/// inputs changed, with `force`).
+fn run_cases(
+    sweep: &Sweep,
+    out: &Path,
+    control: &SweepControl,
+    extra_set: &[String],
+    selected: Vec<&SweepCase>,
+) -> Result<SweepOutcome, String> {
     let mut changed = Vec::new();
     for c in &selected {
         if let Some(why) = changed_inputs(c, out)? {
@@ -1212,7 +1337,68 @@ impl Row {
 
 /// Reads every case's run directory (or error file); a finished case whose
 /// recorded inputs differ from the sweep's is `Changed`, its numbers left out.
+/// An adaptive sweep's rows are those of the cases it asks for so far
+/// ([`needed_cases`]): the replicates a point did not need are not pending.
 pub fn collect(sweep: &Sweep, out: &Path) -> Result<Vec<Row>, String> {
+    let rows = collect_all(sweep, out)?;
+    if !sweep.adaptive() {
+        return Ok(rows);
+    }
+    let needed = needed_cases(sweep, &rows);
+    Ok(rows.into_iter().filter(|r| needed[r.case]).collect())
+}
+
+/// Which cases an adaptive sweep asks for, given `rows` (one per case, in
+/// case order): of each point, its first `replicates`; then, while its
+/// finished runs' pooled f_c interval is wider than `target_relative_ci`
+/// and it has fewer than `max_replicates`, as many more as the collisions so
+/// far say reach the target (at least one; twice as many without any
+/// collision), in replicate order (seeds base_seed + r). Only finished runs
+/// decide, and a run's results do not depend on threads, so the same runs
+/// are asked for whatever the thread count or the order they finish in.
+pub fn needed_cases(sweep: &Sweep, rows: &[Row]) -> Vec<bool> {
+    let mut needed = vec![!sweep.adaptive(); sweep.cases.len()];
+    let (Some(target), Some(max)) = (sweep.spec.target_relative_ci, sweep.spec.max_replicates)
+    else {
+        return needed;
+    };
+    let max = max as usize;
+    let want = count_for_relative_ci(target);
+    // Each point's cases, in replicate order (expansion keeps them together).
+    let mut points: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for c in &sweep.cases {
+        points.entry(c.point.as_str()).or_default().push(c.index);
+    }
+    for cases in points.values() {
+        let mut n = (sweep.spec.replicates as usize).min(cases.len());
+        loop {
+            let first = &cases[..n];
+            for &c in first {
+                needed[c] = true;
+            }
+            if n >= max.min(cases.len()) || first.iter().any(|&c| rows[c].status != Status::Ok) {
+                break;
+            }
+            let total: u64 = first
+                .iter()
+                .map(|&c| rows[c].metric("collisions"))
+                .filter(|v| v.is_finite())
+                .sum::<f64>() as u64;
+            if relative_half_width(total) <= target {
+                break;
+            }
+            let more = if total == 0 {
+                2 * n
+            } else {
+                (want as f64 * n as f64 / total as f64).ceil() as usize
+            };
+            n = more.clamp(n + 1, max.min(cases.len()));
+        }
+    }
+    needed
+}
+
+fn collect_all(sweep: &Sweep, out: &Path) -> Result<Vec<Row>, String> {
     let mut rows = Vec::new();
     for c in &sweep.cases {
         let summary = Sweep::run_dir(out, c).join("summary.json");
@@ -1382,6 +1568,22 @@ pub fn metric_stats(runs: &[&Row]) -> Vec<MetricStats> {
         .collect()
 }
 
+/// For an adaptive sweep's point that has all its `max_replicates` runs
+/// and still not the precision asked for: how far it got.
+fn short_of_target(sweep: &Sweep, collisions: u64, runs: usize) -> Option<String> {
+    let (target, max) = (sweep.spec.target_relative_ci?, sweep.spec.max_replicates?);
+    let reached = relative_half_width(collisions);
+    (runs >= max as usize && reached > target).then(|| {
+        format!(
+            "max_replicates = {max} reached with f_c known to +-{:.1} % (95 %), not the +-{:.1} % of \
+             target_relative_ci ({collisions} collisions of the {} needed)",
+            100.0 * reached,
+            100.0 * target,
+            count_for_relative_ci(target)
+        )
+    })
+}
+
 /// Groups rows by parameter point, in case order.
 pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
     let mut order: Vec<String> = Vec::new();
@@ -1422,7 +1624,10 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
                 laminar: ok.iter().any(|r| r.laminar),
                 metrics: metric_stats(&ok),
                 collisions_total,
-                warning: few_collisions_warning(collisions_total, ok.len()),
+                warning: few_collisions_warning(collisions_total, ok.len())
+                    .into_iter()
+                    .chain(short_of_target(sweep, collisions_total, ok.len()))
+                    .reduce(|a, b| format!("{a}; {b}")),
                 point: p,
             }
         })
