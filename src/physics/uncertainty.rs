@@ -234,7 +234,10 @@ mod tests {
     fn few_collisions_advice() {
         // The normal approximation says (1.96 / 0.1)^2 = 384.1; the exact
         // interval reaches +-10 % at 395.
+        // (SciPy: smallest n with chi2 limits' half-width <= 10 %, 20 %, 3 % of n.)
         assert_eq!(count_for_relative_ci(0.1), 395);
+        assert_eq!(count_for_relative_ci(0.2), 102);
+        assert_eq!(count_for_relative_ci(0.03), 4302);
         assert!(relative_half_width(395) <= 0.1 && relative_half_width(394) > 0.1);
         assert!(relative_half_width(0).is_infinite());
         assert_eq!(few_collisions_warning(30, 1), None);
