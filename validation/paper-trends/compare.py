@@ -42,8 +42,9 @@ def load(name):
     rows = list(csv.DictReader(open(path)))
     for r in rows:
         for k, v in list(r.items()):
+            # An empty cell is an undefined number (f_a/f_c without collisions).
             try:
-                r[k] = float(v)
+                r[k] = float(v) if v != "" else float("nan")
             except (TypeError, ValueError):
                 pass
     return rows
