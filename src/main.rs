@@ -324,11 +324,7 @@ fn finish_run(
         };
         let ci = |k: &str, show: fn(f64) -> String| {
             let v = &s["frequencies"][format!("{k}_ci95")];
-            if v.is_null() {
-                "[undefined]".to_string()
-            } else {
-                format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
-            }
+            format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
         };
         let stopped = if s["run"]["stopped_by"] == "run.stop_at_collisions" {
             format!(
@@ -340,15 +336,17 @@ fn finish_run(
         };
         eprintln!(
             "{} steps{stopped}, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} {} /m^3/s, \
-             f_a/f_c = {:.4} {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
+             f_a/f_c {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
             s["run"]["steps"],
             count("collisions"),
             count("agglomerations"),
             count("friction_collisions"),
             f(&s["frequencies"]["f_c_per_m3_s"]),
             ci("f_c_per_m3_s", |v| format!("{v:.3e}")),
-            f(&s["frequencies"]["f_a_over_f_c"]),
-            ci("f_a_over_f_c", |v| format!("{v:.3}")),
+            match s["frequencies"]["f_a_over_f_c"].as_f64() {
+                Some(r) => format!("= {r:.4} {}", ci("f_a_over_f_c", |v| format!("{v:.3}"))),
+                None => "undefined (no collision)".into(),
+            },
             f(&s["particles"]["d_min_m"]) * 1e6,
             f(&s["particles"]["d_max_m"]) * 1e6,
             result.wall_time_s,

@@ -139,3 +139,42 @@ fn stop_at_collisions_stops_at_the_step_that_reaches_the_count() {
     assert_eq!(r.sim.step, full.sim.step);
     assert_eq!(summary(&r)["run"]["stopped_by"], "run.end_time_s");
 }
+
+#[test]
+fn the_final_line_gives_the_intervals_and_the_warning_goes_to_stderr() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_sootpath"))
+        .arg("run")
+        .arg(common::repo("cases/paper/baseline.toml"))
+        .args(["--out", dir.path().join("run").to_str().unwrap()])
+        .args([
+            "--set",
+            "particles.count=3000",
+            "--set",
+            "run.end_time_s=5e-5",
+        ])
+        .args(["--set", "run.stop_at_collisions=2", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("run/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let n = s["counts"]["collisions"].as_u64().unwrap();
+    let [lo, hi] = poisson_ci95(n);
+    assert!(
+        stderr.contains(&format!("{n} [{lo:.1}, {hi:.1}] collisions")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("stopped by run.stop_at_collisions"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("95 % intervals in brackets"), "{stderr}");
+    assert!(
+        stderr.contains(&format!("warning: only {n} collision")),
+        "{stderr}"
+    );
+}
