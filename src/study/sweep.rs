@@ -7,6 +7,9 @@
 //! 95 % interval of every count and frequency) are rebuilt from those run
 //! directories, so a sweep resumes where it stopped and can be spread over a
 //! job array (`--index`) and collected afterwards (`--collect`).
+//! With `target_relative_ci` and `max_replicates`, replicates are added per
+//! point until its pooled f_c interval is that narrow ([`needed_cases`]):
+//! such a sweep runs in rounds in one invocation, not as a job array.
 //!
 //! A sweep directory belongs to the sweep that made it: `DIR/sweep.json`
 //! (the manifest) records the sweep file, the `--set` overrides, the
