@@ -314,3 +314,59 @@ fn adaptive_keys_are_checked() {
         );
     }
 }
+
+#[test]
+fn adaptive_rounds_by_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_sweep(
+        dir.path(),
+        "replicates = 2\ntarget_relative_ci = 0.2\nmax_replicates = 16\nmode = \"product\"\n\
+         [vary]\n\"particles.count\" = [400, 500, 600, 700]\n",
+    );
+    let s = Sweep::load(&path, &[]).unwrap();
+    assert_eq!(s.cases.len(), 64);
+    let col = sweep::METRICS
+        .iter()
+        .position(|m| m.0 == "collisions")
+        .unwrap();
+    // Rows of finished runs with the given collisions per replicate (the
+    // rest pending), point by point.
+    let rows = |per_point: [&[u64]; 4]| -> Vec<sweep::Row> {
+        s.cases
+            .iter()
+            .map(|c| {
+                let done = per_point[c.index / 16].get(c.replicate as usize);
+                let mut metrics = vec![f64::NAN; sweep::METRICS.len()];
+                metrics[col] = done.map_or(f64::NAN, |&n| n as f64);
+                sweep::Row {
+                    case: c.index,
+                    status: if done.is_some() {
+                        sweep::Status::Ok
+                    } else {
+                        sweep::Status::Pending
+                    },
+                    metrics,
+                    laminar: false,
+                }
+            })
+            .collect()
+    };
+    let asked = |needed: &[bool]| -> Vec<usize> {
+        (0..4)
+            .map(|p| needed[16 * p..16 * (p + 1)].iter().filter(|&&b| b).count())
+            .collect()
+    };
+    // Nothing run yet: the first two replicates of every point.
+    assert_eq!(
+        asked(&sweep::needed_cases(&s, &rows([&[], &[], &[], &[]]))),
+        [2; 4]
+    );
+    // After the first round: 20 collisions -> 102 needed at 10 a run -> 11
+    // runs; none -> twice as many; 120 -> +-18 %, done; 2 -> the maximum.
+    let r = rows([&[10, 10], &[0, 0], &[60, 60], &[1, 1]]);
+    assert_eq!(asked(&sweep::needed_cases(&s, &r)), [11, 4, 2, 16]);
+    // A later round: the first point's 11 runs have 110 collisions, done.
+    let r = rows([&[10; 11], &[0, 0, 3, 3], &[60, 60], &[1; 16]]);
+    // The second point: 6 in 4 runs -> 102 * 4 / 6 = 68, at most 16.
+    assert_eq!(asked(&sweep::needed_cases(&s, &r)), [11, 16, 2, 16]);
+}
