@@ -2,10 +2,14 @@
 //! the dotted case keys to vary, one at a time or as a full product, with
 //! replicates whose seeds follow from a base seed. Every case is an ordinary
 //! run written to its own run directory `DIR/runs/<name>/`; the tables
-//! `results.csv` (one row per run) and `stats.csv` (mean and standard
-//! deviation over replicates per parameter point) are rebuilt from those run
+//! `results.csv` (one row per run) and `stats.csv` (mean, standard
+//! deviation and error over replicates per parameter point, and the pooled
+//! 95 % interval of every count and frequency) are rebuilt from those run
 //! directories, so a sweep resumes where it stopped and can be spread over a
 //! job array (`--index`) and collected afterwards (`--collect`).
+//! With `target_relative_ci` and `max_replicates`, replicates are added per
+//! point until its pooled f_c interval is that narrow ([`needed_cases`]):
+//! such a sweep runs in rounds in one invocation, not as a job array.
 //!
 //! A sweep directory belongs to the sweep that made it: `DIR/sweep.json`
 //! (the manifest) records the sweep file, the `--set` overrides, the
@@ -15,6 +19,9 @@
 //! resolves to now is refused by name, or rerun with `--force`.
 
 use crate::input::config::Case;
+use crate::physics::uncertainty::{
+    count_for_relative_ci, few_collisions_warning, poisson_ci95, relative_half_width, wilson_ci95,
+};
 use crate::run::{run, RunControl};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
@@ -106,6 +113,15 @@ pub struct SweepSpec {
     /// Runs per parameter point; replicate r has seed base_seed + r.
     #[serde(default = "one")]
     pub replicates: u32,
+    /// Adaptive replicates: each parameter point gets more replicates (after
+    /// its first `replicates`) until the 95 % interval of its pooled f_c has a
+    /// half-width of at most this fraction of f_c (a ratio, e.g. 0.03 for
+    /// +-3 %), or until `max_replicates`.
+    #[serde(default)]
+    pub target_relative_ci: Option<f64>,
+    /// The most replicates per point with `target_relative_ci` (a count of runs).
+    #[serde(default)]
+    pub max_replicates: Option<u32>,
     /// First seed; default: the base case's run.seed.
     #[serde(default)]
     pub base_seed: Option<u64>,
@@ -297,6 +313,46 @@ impl Sweep {
                 "value 0 is invalid: expected at least 1 run per parameter point".into(),
             ));
         }
+        match (spec.target_relative_ci, spec.max_replicates) {
+            (None, None) => {}
+            (Some(t), _) if !(t > 0.0 && t < 1.0) => {
+                return Err(err(
+                    "target_relative_ci",
+                    format!(
+                        "value {t} is invalid: expected the relative half-width of the pooled f_c 95 % \
+                         interval to reach, above 0 and below 1 (e.g. 0.03 for +-3 %)"
+                    ),
+                ))
+            }
+            (Some(_), None) => {
+                return Err(err(
+                    "target_relative_ci",
+                    "needs `max_replicates`: the most runs per parameter point, so that a point \
+                     whose collisions are rare cannot run without end"
+                        .into(),
+                ))
+            }
+            (None, Some(m)) => {
+                return Err(err(
+                    "max_replicates",
+                    format!(
+                        "value {m} applies only with `target_relative_ci`: expected that key too, or \
+                         `replicates` alone for a fixed number of runs per point"
+                    ),
+                ))
+            }
+            (Some(_), Some(m)) if m < spec.replicates => {
+                return Err(err(
+                    "max_replicates",
+                    format!(
+                        "value {m} is invalid: expected at least `replicates` = {} (the runs every point \
+                         starts with)",
+                        spec.replicates
+                    ),
+                ))
+            }
+            (Some(_), Some(_)) => {}
+        }
         let dir = path.parent().unwrap_or(Path::new(""));
         let base_path = dir.join(&spec.base);
         // Seeds follow the sweep's rules (base_seed + replicate, or a varied
@@ -373,6 +429,14 @@ impl Sweep {
                 ),
             ));
         }
+        if seed_varied && spec.target_relative_ci.is_some() {
+            return Err(err(
+                "target_relative_ci",
+                "cannot be combined with run.seed in [vary] or [linked]: replicates are added with \
+                 seeds base_seed + r"
+                    .into(),
+            ));
+        }
         if seed_varied && spec.base_seed.is_some() {
             return Err(err(
                 "base_seed",
@@ -445,7 +509,9 @@ impl Sweep {
             if !seen_points.insert(point.clone()) {
                 continue;
             }
-            for r in 0..spec.replicates {
+            // An adaptive sweep lists every replicate a point may get; which
+            // of them run follows from the results (`needed_cases`).
+            for r in 0..spec.max_replicates.unwrap_or(spec.replicates) {
                 let mut overrides = fixed.clone();
                 overrides.extend(pairs.iter().map(|(k, v)| format!("{k}={v}")));
                 if !seed_varied {
@@ -557,6 +623,11 @@ impl Sweep {
             }
         }
         Ok(())
+    }
+
+    /// Whether replicates are added until a precision (`target_relative_ci`).
+    pub fn adaptive(&self) -> bool {
+        self.spec.target_relative_ci.is_some()
     }
 
     /// Position of a key in `keys`.
@@ -681,6 +752,8 @@ impl Sweep {
             "sweep_text": read(&self.path)?,
             "set": extra_set,
             "replicates": self.spec.replicates,
+            "target_relative_ci": self.spec.target_relative_ci,
+            "max_replicates": self.spec.max_replicates,
             "base_file": canonical(&self.base_path).display().to_string(),
             "base_text": read(&self.base_path)?,
             "case_0_resolved": base,
@@ -879,10 +952,67 @@ pub fn run_sweep_with(
     // Everything that can be refused is refused before the disk is touched.
     sweep.check_index(control.only)?;
     check_dir(sweep, out, control.force, false)?;
-    let selected: Vec<&SweepCase> = match control.only {
-        Some(i) => vec![&sweep.cases[i]],
-        None => sweep.cases.iter().collect(),
-    };
+    if !sweep.adaptive() {
+        let selected: Vec<&SweepCase> = match control.only {
+            Some(i) => vec![&sweep.cases[i]],
+            None => sweep.cases.iter().collect(),
+        };
+        return run_cases(sweep, out, control, extra_set, selected);
+    }
+    if let Some(i) = control.only {
+        return Err(format!(
+            "--index {i}: the sweep {} adds replicates until target_relative_ci is reached, so which \
+             cases run depends on the results of the earlier ones, which a job-array task cannot know; \
+             run it without --index (threads are shared out between its cases), or use a fixed \
+             `replicates` without target_relative_ci for a job array",
+            sweep.path.display()
+        ));
+    }
+    // Rounds: run what the finished cases ask for next, until nothing more is
+    // asked for (or a case fails, or Ctrl-C).
+    let mut total: Option<SweepOutcome> = None;
+    loop {
+        let rows = collect(sweep, out)?;
+        let todo: Vec<&SweepCase> = rows
+            .iter()
+            .filter(|r| r.status != Status::Ok)
+            .map(|r| &sweep.cases[r.case])
+            .collect();
+        if todo.is_empty() && total.is_some() {
+            break;
+        }
+        let finished = rows.len() - todo.len();
+        let o = run_cases(sweep, out, control, extra_set, todo)?;
+        let last = o.ran == 0 || o.interrupted || !o.failed.is_empty();
+        total = Some(match total {
+            None => SweepOutcome {
+                skipped: finished,
+                ..o
+            },
+            Some(mut t) => {
+                t.ran += o.ran;
+                t.failed.extend(o.failed);
+                t.interrupted |= o.interrupted;
+                t.rerun_changed.extend(o.rerun_changed);
+                t
+            }
+        });
+        if last {
+            break;
+        }
+    }
+    Ok(total.unwrap_or_default())
+}
+
+/// Runs the `selected` cases that have no finished run directory (or whose
+/// inputs changed, with `force`).
+fn run_cases(
+    sweep: &Sweep,
+    out: &Path,
+    control: &SweepControl,
+    extra_set: &[String],
+    selected: Vec<&SweepCase>,
+) -> Result<SweepOutcome, String> {
     let mut changed = Vec::new();
     for c in &selected {
         if let Some(why) = changed_inputs(c, out)? {
@@ -1113,6 +1243,7 @@ pub const METRICS: &[(&str, &str, f64)] = &[
     ("epsilon_m2_s3", "turbulence.epsilon_m2_s3", 1.0),
     ("reynolds_number", "turbulence.reynolds_number", 1.0),
     ("volume_fraction", "particles.volume_fraction_initial", 1.0),
+    ("particles_initial", "particles.initial", 1.0),
     ("particles_final", "particles.final", 1.0),
     ("d_min_um", "particles.d_min_m", 1e6),
     ("d_max_um", "particles.d_max_m", 1e6),
@@ -1125,8 +1256,68 @@ pub const METRICS: &[(&str, &str, f64)] = &[
         "growth_paths.largest.absorbed_total",
         1.0,
     ),
+    ("domain_edge_m", "case.domain.edge_m", 1.0),
+    ("end_time_s", "run.end_time_s", 1.0),
     ("wall_time_s", "run.wall_time_s", 1.0),
 ];
+
+/// How a metric of METRICS pools over a parameter point's runs into one
+/// estimate with a 95 % interval (docs/model.md section 7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pool {
+    /// A count: the point's total, its exact Poisson interval, per run.
+    Count,
+    /// The count named, per box volume (domain_edge_m cubed) and simulated time.
+    PerVolumeTime(&'static str),
+    /// The count named, per initial particle and simulated time.
+    PerParticleTime(&'static str),
+    /// f_a/f_c: Wilson interval of the summed agglomerations over the summed collisions.
+    Ratio(&'static str, &'static str),
+}
+
+/// How metric `name` pools, or None for a number that is not a count
+/// (Stokes numbers, sizes, times: mean, spread and standard error only).
+pub fn pooling(name: &str) -> Option<Pool> {
+    Some(match name {
+        "collisions"
+        | "agglomerations"
+        | "friction_collisions"
+        | "friction_sliding"
+        | "friction_non_sliding"
+        | "paper_rejected_contacts" => Pool::Count,
+        "f_c_per_m3_s" => Pool::PerVolumeTime("collisions"),
+        "f_a_per_m3_s" => Pool::PerVolumeTime("agglomerations"),
+        "f_fc_per_m3_s" => Pool::PerVolumeTime("friction_collisions"),
+        "f_c_per_particle_s" => Pool::PerParticleTime("collisions"),
+        "f_a_over_f_c" => Pool::Ratio("agglomerations", "collisions"),
+        _ => return None,
+    })
+}
+
+/// A pooled estimate and its 95 % interval [low, high].
+pub type Pooled = (f64, [f64; 2]);
+
+/// Counts over exposures (one per run: 1 for a count per run, volume times
+/// time for a frequency) pooled: the total count over the total exposure,
+/// with the exact Poisson interval of the total scaled the same way. Runs
+/// without events count in full. None without runs.
+pub fn pool_rate(counts: &[u64], exposures: &[f64]) -> Option<Pooled> {
+    let exposure: f64 = exposures.iter().sum();
+    if counts.is_empty() || exposure.is_nan() || exposure <= 0.0 {
+        return None;
+    }
+    let total: u64 = counts.iter().sum();
+    let [lo, hi] = poisson_ci95(total);
+    Some((total as f64 / exposure, [lo / exposure, hi / exposure]))
+}
+
+/// A proportion pooled over runs: the summed successes over the summed
+/// trials, with its Wilson interval; None when no run had a trial (f_a/f_c
+/// of a point without collisions is undefined, not 0 or 1).
+pub fn pool_ratio(k: &[u64], n: &[u64]) -> Option<Pooled> {
+    let (k, n): (u64, u64) = (k.iter().sum(), n.iter().sum());
+    wilson_ci95(k, n).map(|ci| (k as f64 / n as f64, ci))
+}
 
 /// A case and what its run directory says.
 #[derive(Debug, Clone)]
@@ -1149,7 +1340,68 @@ impl Row {
 
 /// Reads every case's run directory (or error file); a finished case whose
 /// recorded inputs differ from the sweep's is `Changed`, its numbers left out.
+/// An adaptive sweep's rows are those of the cases it asks for so far
+/// ([`needed_cases`]): the replicates a point did not need are not pending.
 pub fn collect(sweep: &Sweep, out: &Path) -> Result<Vec<Row>, String> {
+    let rows = collect_all(sweep, out)?;
+    if !sweep.adaptive() {
+        return Ok(rows);
+    }
+    let needed = needed_cases(sweep, &rows);
+    Ok(rows.into_iter().filter(|r| needed[r.case]).collect())
+}
+
+/// Which cases an adaptive sweep asks for, given `rows` (one per case, in
+/// case order): of each point, its first `replicates`; then, while its
+/// finished runs' pooled f_c interval is wider than `target_relative_ci`
+/// and it has fewer than `max_replicates`, as many more as the collisions so
+/// far say reach the target (at least one; twice as many without any
+/// collision), in replicate order (seeds base_seed + r). Only finished runs
+/// decide, and a run's results do not depend on threads, so the same runs
+/// are asked for whatever the thread count or the order they finish in.
+pub fn needed_cases(sweep: &Sweep, rows: &[Row]) -> Vec<bool> {
+    let mut needed = vec![!sweep.adaptive(); sweep.cases.len()];
+    let (Some(target), Some(max)) = (sweep.spec.target_relative_ci, sweep.spec.max_replicates)
+    else {
+        return needed;
+    };
+    let max = max as usize;
+    let want = count_for_relative_ci(target);
+    // Each point's cases, in replicate order (expansion keeps them together).
+    let mut points: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for c in &sweep.cases {
+        points.entry(c.point.as_str()).or_default().push(c.index);
+    }
+    for cases in points.values() {
+        let mut n = (sweep.spec.replicates as usize).min(cases.len());
+        loop {
+            let first = &cases[..n];
+            for &c in first {
+                needed[c] = true;
+            }
+            if n >= max.min(cases.len()) || first.iter().any(|&c| rows[c].status != Status::Ok) {
+                break;
+            }
+            let total: u64 = first
+                .iter()
+                .map(|&c| rows[c].metric("collisions"))
+                .filter(|v| v.is_finite())
+                .sum::<f64>() as u64;
+            if relative_half_width(total) <= target {
+                break;
+            }
+            let more = if total == 0 {
+                2 * n
+            } else {
+                (want as f64 * n as f64 / total as f64).ceil() as usize
+            };
+            n = more.clamp(n + 1, max.min(cases.len()));
+        }
+    }
+    needed
+}
+
+fn collect_all(sweep: &Sweep, out: &Path) -> Result<Vec<Row>, String> {
     let mut rows = Vec::new();
     for c in &sweep.cases {
         let summary = Sweep::run_dir(out, c).join("summary.json");
@@ -1211,6 +1463,22 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
+/// One metric over a point's finished runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricStats {
+    /// Mean, sample standard deviation and standard error of the mean
+    /// (std / sqrt(n)) over the runs where the number is defined.
+    pub mean: f64,
+    pub std: f64,
+    pub stderr: f64,
+    /// Runs that gave a value (f_a/f_c: those with a collision).
+    pub n: usize,
+    /// The pooled estimate and its 95 % interval over all finished runs, for
+    /// counts and frequencies (see [`pooling`]); None for other numbers, and
+    /// where undefined.
+    pub pooled: Option<Pooled>,
+}
+
 /// A parameter point's statistics over its finished replicates.
 #[derive(Debug, Clone)]
 pub struct PointStats {
@@ -1221,17 +1489,102 @@ pub struct PointStats {
     pub failed: usize,
     pub pending: usize,
     pub laminar: bool,
-    /// (mean, std) per METRICS entry.
-    pub metrics: Vec<(f64, f64)>,
+    /// Per METRICS entry.
+    pub metrics: Vec<MetricStats>,
+    /// Collisions over all finished runs of the point.
+    pub collisions_total: u64,
+    /// Why the point's numbers are imprecise (fewer than 30 collisions in all), if they are.
+    pub warning: Option<String>,
 }
 
 impl PointStats {
+    /// (mean, std) of a metric over the replicates.
     pub fn metric(&self, name: &str) -> (f64, f64) {
+        self.stats(name)
+            .map_or((f64::NAN, f64::NAN), |m| (m.mean, m.std))
+    }
+
+    pub fn stats(&self, name: &str) -> Option<&MetricStats> {
         METRICS
             .iter()
             .position(|m| m.0 == name)
-            .map_or((f64::NAN, f64::NAN), |i| self.metrics[i])
+            .map(|i| &self.metrics[i])
     }
+
+    /// The pooled estimate of a count or frequency and its 95 % interval.
+    pub fn pooled(&self, name: &str) -> Option<Pooled> {
+        self.stats(name).and_then(|m| m.pooled)
+    }
+}
+
+/// The statistics of every metric over `runs` (finished runs of one point).
+pub fn metric_stats(runs: &[&Row]) -> Vec<MetricStats> {
+    let column = |name: &str| -> Vec<f64> {
+        let i = METRICS.iter().position(|m| m.0 == name).expect("a metric");
+        runs.iter().map(|r| r.metrics[i]).collect()
+    };
+    // A count as read back from summary.json (a whole number; a missing one
+    // leaves the pool undefined rather than counting as 0).
+    let counts = |name: &str| -> Option<Vec<u64>> {
+        column(name)
+            .into_iter()
+            .map(|v| (v.is_finite() && v >= 0.0).then_some(v as u64))
+            .collect()
+    };
+    let times = column("end_time_s");
+    let exposure =
+        |per: &[f64]| -> Vec<f64> { per.iter().zip(&times).map(|(a, t)| a * t).collect() };
+    let volumes: Vec<f64> = column("domain_edge_m").iter().map(|e| e.powi(3)).collect();
+    let particles = column("particles_initial");
+    (0..METRICS.len())
+        .map(|m| {
+            let v: Vec<f64> = runs
+                .iter()
+                .map(|r| r.metrics[m])
+                .filter(|x| x.is_finite())
+                .collect();
+            let (mean, std) = mean_std(&v);
+            let pooled = match pooling(METRICS[m].0) {
+                None => None,
+                Some(Pool::Count) => {
+                    counts(METRICS[m].0).and_then(|c| pool_rate(&c, &vec![1.0; c.len()]))
+                }
+                Some(Pool::PerVolumeTime(c)) => {
+                    counts(c).and_then(|c| pool_rate(&c, &exposure(&volumes)))
+                }
+                Some(Pool::PerParticleTime(c)) => {
+                    counts(c).and_then(|c| pool_rate(&c, &exposure(&particles)))
+                }
+                Some(Pool::Ratio(k, n)) => match (counts(k), counts(n)) {
+                    (Some(k), Some(n)) => pool_ratio(&k, &n),
+                    _ => None,
+                },
+            };
+            MetricStats {
+                mean,
+                std,
+                stderr: std / (v.len() as f64).sqrt(),
+                n: v.len(),
+                pooled,
+            }
+        })
+        .collect()
+}
+
+/// For an adaptive sweep's point that has all its `max_replicates` runs
+/// and still not the precision asked for: how far it got.
+fn short_of_target(sweep: &Sweep, collisions: u64, runs: usize) -> Option<String> {
+    let (target, max) = (sweep.spec.target_relative_ci?, sweep.spec.max_replicates?);
+    let reached = relative_half_width(collisions);
+    (runs >= max as usize && reached > target).then(|| {
+        format!(
+            "max_replicates = {max} reached with f_c known to +-{:.1} % (95 %), not the +-{:.1} % of \
+             target_relative_ci ({collisions} collisions of the {} needed)",
+            100.0 * reached,
+            100.0 * target,
+            count_for_relative_ci(target)
+        )
+    })
 }
 
 /// Groups rows by parameter point, in case order.
@@ -1249,7 +1602,16 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
         .into_iter()
         .map(|p| {
             let g = &groups[&p];
-            let ok: Vec<&&Row> = g.iter().filter(|r| r.status == Status::Ok).collect();
+            let ok: Vec<&Row> = g
+                .iter()
+                .copied()
+                .filter(|r| r.status == Status::Ok)
+                .collect();
+            let collisions_total = ok
+                .iter()
+                .map(|r| r.metric("collisions"))
+                .filter(|c| c.is_finite())
+                .sum::<f64>() as u64;
             PointStats {
                 first_case: g[0].case,
                 ok: ok.len(),
@@ -1263,16 +1625,12 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
                     .filter(|r| matches!(r.status, Status::Pending | Status::Changed(_)))
                     .count(),
                 laminar: ok.iter().any(|r| r.laminar),
-                metrics: (0..METRICS.len())
-                    .map(|m| {
-                        let v: Vec<f64> = ok
-                            .iter()
-                            .map(|r| r.metrics[m])
-                            .filter(|x| x.is_finite())
-                            .collect();
-                        mean_std(&v)
-                    })
-                    .collect(),
+                metrics: metric_stats(&ok),
+                collisions_total,
+                warning: few_collisions_warning(collisions_total, ok.len())
+                    .into_iter()
+                    .chain(short_of_target(sweep, collisions_total, ok.len()))
+                    .reduce(|a, b| format!("{a}; {b}")),
                 point: p,
             }
         })
@@ -1283,11 +1641,13 @@ fn csv_err(path: &Path) -> impl Fn(csv::Error) -> String + '_ {
     move |e| format!("cannot write {}: {e}", path.display())
 }
 
+/// A number for a table cell; empty where it is undefined (f_a/f_c without
+/// collisions, a spread of one run).
 fn num_cell(v: f64) -> String {
     if v.is_finite() {
         format!("{v}")
     } else {
-        "NaN".into()
+        String::new()
     }
 }
 
@@ -1333,9 +1693,16 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
     header.extend(sweep.keys.iter().cloned());
     header.extend(["runs_ok", "runs_failed", "runs_pending", "laminar"].map(String::from));
     for m in METRICS {
-        header.push(format!("{}_mean", m.0));
-        header.push(format!("{}_std", m.0));
+        for part in ["mean", "std", "stderr", "n"] {
+            header.push(format!("{}_{part}", m.0));
+        }
+        if pooling(m.0).is_some() {
+            for part in ["pooled", "pooled_ci95_low", "pooled_ci95_high"] {
+                header.push(format!("{}_{part}", m.0));
+            }
+        }
     }
+    header.push("warning".into());
     w.write_record(&header).map_err(&e)?;
     for p in point_stats(sweep, rows) {
         let mut rec = vec![p.point.clone()];
@@ -1346,10 +1713,19 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
             p.pending.to_string(),
             p.laminar.to_string(),
         ]);
-        for &(m, s) in &p.metrics {
-            rec.push(num_cell(m));
-            rec.push(num_cell(s));
+        for (m, st) in METRICS.iter().zip(&p.metrics) {
+            rec.extend([
+                num_cell(st.mean),
+                num_cell(st.std),
+                num_cell(st.stderr),
+                st.n.to_string(),
+            ]);
+            if pooling(m.0).is_some() {
+                let (v, [lo, hi]) = st.pooled.unwrap_or((f64::NAN, [f64::NAN; 2]));
+                rec.extend([num_cell(v), num_cell(lo), num_cell(hi)]);
+            }
         }
+        rec.push(p.warning.clone().unwrap_or_default());
         w.write_record(&rec).map_err(&e)?;
     }
     w.flush()
