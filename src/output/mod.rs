@@ -2,5 +2,6 @@
 //! then renamed) and the ParaView (VTK) files. May use the step and below.
 
 pub mod csv_text;
+pub mod rates;
 pub mod run_dir;
 pub mod vtk;

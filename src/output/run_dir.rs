@@ -240,7 +240,9 @@ fn write_all(dir: &Path, r: &RunResult) -> Result<(), String> {
     };
     let rest = || {
         write_json(&dir.join("summary.json"), &summary(r))?;
-        write_csv(&dir.join("timeseries.csv"), &r.samples)?;
+        let volume = r.case.domain.edge_m.powi(3);
+        let timeseries = crate::output::rates::timeseries_rows(&r.samples, volume);
+        write_csv(&dir.join("timeseries.csv"), timeseries)?;
         write_csv(&dir.join("size_distribution.csv"), size_rows(r))?;
         write_particles(&dir.join("particles.csv"), r)?;
         write_csv(&dir.join("lineage.csv"), lineage_rows(r))?;
@@ -604,6 +606,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "f_fc_per_particle_s": per_particle_time(c.friction_collisions),
             "note": "per_m3_s: events per box volume per simulated time; per_particle_s: events per initial particle per simulated time",
         },
+        "rates": crate::output::rates::summary_rates(r),
         "particles": {
             "initial": n0,
             "final": sim.particles.len(),
