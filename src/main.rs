@@ -121,6 +121,13 @@ enum Command {
         #[arg(long)]
         no_trajectories: bool,
     },
+    /// Figures of a finished run directory into DIR/figures/ (SVG and PNG): N(t)/N0, the
+    /// mean and largest diameter and the collision rate per output interval (with its
+    /// Poisson 95 % interval) against time, and the size distribution at four output times.
+    Plot {
+        /// A finished run directory (from `sootpath run` or DIR/runs/<name> of a sweep).
+        dir: PathBuf,
+    },
 }
 
 const BASELINE: &str = include_str!("../cases/paper/baseline.toml");
@@ -205,6 +212,7 @@ fn main() -> ExitCode {
             threads,
             no_trajectories,
         } => story_command(&dir, particle, out, threads, no_trajectories),
+        Command::Plot { dir } => plot_command(&dir),
     };
     let result = result.and_then(|()| match STDOUT_ERROR.get() {
         Some(e) => Err(e.clone()),
@@ -501,6 +509,15 @@ fn story_command(
         &size,
     )?);
     say!("\nWritten:");
+    for f in files {
+        say!("  {}", f.display());
+    }
+    Ok(())
+}
+
+fn plot_command(dir: &Path) -> Result<(), String> {
+    let files = sootpath::study::run_plot::plot_run_dir(dir)?;
+    say!("Written:");
     for f in files {
         say!("  {}", f.display());
     }

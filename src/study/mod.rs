@@ -3,6 +3,7 @@
 //! only `main.rs` stands above it.
 
 pub mod plot;
+pub mod run_plot;
 pub mod story;
 pub mod story_plot;
 pub mod sweep;

@@ -444,15 +444,26 @@ pub struct Pt {
     pub y: f64,
     pub sd: f64,
     pub laminar: bool,
+    /// An interval [low, high] of y drawn as the error bar instead of
+    /// y +- sd, for intervals that are not symmetric (Poisson counts).
+    pub band: Option<[f64; 2]>,
 }
 
 impl Pt {
+    /// The ends of the error bar: the band, else y +- sd; None without either.
+    fn error_bar(&self) -> Option<[f64; 2]> {
+        self.band.or_else(|| {
+            (self.sd.is_finite() && self.sd > 0.0).then(|| [self.y - self.sd, self.y + self.sd])
+        })
+    }
+
     pub fn new(x: f64, y: f64, sd: f64) -> Pt {
         Pt {
             x,
             y,
             sd,
             laminar: false,
+            band: None,
         }
     }
 }
@@ -522,8 +533,8 @@ impl Panel {
         });
         let y = self.y_axis.clone().unwrap_or_else(|| {
             let ys = pts().flat_map(|p| {
-                let sd = if p.sd.is_finite() { p.sd } else { 0.0 };
-                [p.y, p.y + sd, p.y - sd]
+                let [lo, hi] = p.error_bar().unwrap_or([p.y, p.y]);
+                [p.y, hi, lo]
             });
             Axis::fit(ys, self.log_y, self.y_from_zero)
         });
@@ -781,12 +792,12 @@ where
             Style::Scatter => {}
         }
         // Error bars: a vertical line with a cap at each end.
-        for q in s.points.iter().filter(|q| q.sd.is_finite() && q.sd > 0.0) {
-            let (Some(x), Some(_)) = (xa.at(q.x), to(q)) else {
+        for q in &s.points {
+            let (Some(x), Some(_), Some([low, high])) = (xa.at(q.x), to(q), q.error_bar()) else {
                 continue;
             };
-            let hi = ya.at(q.y + q.sd);
-            let lo = ya.at(q.y - q.sd).unwrap_or(floor).max(floor);
+            let hi = ya.at(high);
+            let lo = ya.at(low).unwrap_or(floor).max(floor);
             let Some(hi) = hi else { continue };
             chart.draw_series(std::iter::once(PathElement::new(
                 vec![(x, lo), (x, hi)],
