@@ -453,7 +453,7 @@ impl Pt {
     /// The ends of the error bar: the band, else y +- sd; None without either.
     fn error_bar(&self) -> Option<[f64; 2]> {
         self.band.or_else(|| {
-            (self.sd.is_finite() && self.sd > 0.0).then(|| [self.y - self.sd, self.y + self.sd])
+            (self.sd.is_finite() && self.sd > 0.0).then_some([self.y - self.sd, self.y + self.sd])
         })
     }
 

@@ -21,6 +21,9 @@ struct TimeRow {
     max_diameter_m: f64,
 }
 
+/// A count column of `timeseries.csv`.
+type CountColumn = fn(&TimeRow) -> u64;
+
 /// One row of `size_distribution.csv`.
 #[derive(Deserialize)]
 struct SizeRow {
@@ -174,7 +177,7 @@ fn evolution(f: &RunFiles) -> Result<Figure, String> {
         .series
         .iter()
         .all(|r| r.agglomerations_interval == r.collisions_interval);
-    let kinds: &[(&str, fn(&TimeRow) -> u64)] = if all_merge {
+    let kinds: &[(&str, CountColumn)] = if all_merge {
         &[("collisions (all merged)", |r| r.collisions_interval)]
     } else {
         &[

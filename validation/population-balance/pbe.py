@@ -2,6 +2,7 @@
 long correlated runs (validation/population-balance/README.md).
 
 Usage: pbe.py RUNS_DIR WALL_S > results.md
+(WALL_S: the wall time of the seeds this invocation of run.sh ran.)
 RUNS_DIR holds one run directory per seed (seed-<n>/, from run.sh). Every
 physical input (epsilon, nu, N0, box edge, d0, g0, tau_eta) is read from the
 runs' summary.json; the runs must share them (checked).
@@ -164,7 +165,17 @@ def main():
         ratio = [float(rows[i]["particles"]) / q["n0"] for _, _, rows in runs]
         vmean = [s["particles"]["volume_initial_m3"] / float(rows[i]["particles"]) for _, s, rows in runs]
         dmean = [float(rows[i]["mean_diameter_m"]) for _, _, rows in runs]
-        rn, vm, dm = t_interval(ratio), t_interval(vmean), t_interval(dmean)
+        rn, dm = t_interval(ratio), t_interval(dmean)
+        # The seeds' spread holds the Poisson noise of the merges; estimated
+        # from few seeds it can come out below it, so the interval of N/N0 is
+        # at least the Garwood interval of the pooled merge count.
+        lost = sum(q["n0"] - float(rows[i]["particles"]) for _, _, rows in runs)
+        glo, ghi = garwood(lost)
+        total0 = seeds * q["n0"]
+        rn = (rn[0], min(rn[1], 1 - ghi / total0), max(rn[2], 1 - glo / total0))
+        # Volume is conserved: the mean volume is V/N, its interval that of N mapped.
+        v0_total = sum(s["particles"]["volume_initial_m3"] for _, s, _ in runs) / seeds
+        vm = (float(np.mean(vmean)), v0_total / (rn[2] * q["n0"]), v0_total / (rn[1] * q["n0"]))
         inside = rn[1] <= pbe_n[i] <= rn[2]
         if early_ok is None:
             early_ok = inside and vm[1] <= pbe_vmean[i] <= vm[2]
@@ -210,8 +221,8 @@ def main():
                  f"tau_eta = {tau:.6g} s; motion.model = {q['motion']}, run.dt_s = {q['dt_s']:g} s, "
                  f"end {q['end_s']:g} s; {seeds} seeds, run by sootpath at commit {q['commit']}.")
     lines.append("")
-    lines.append("| t (s) | t / tau_eta | run N/N0, mean [95 % over seeds] | PBE N/N0 | PBE inside | "
-                 "run mean volume / v0 [95 %] | PBE | run mean diameter (um) [95 %] | PBE |")
+    lines.append("| t (s) | t / tau_eta | run N/N0, mean [95 %] | PBE N/N0 | PBE inside the 95 % | "
+                 "run mean volume / v0 [95 %] | PBE | run mean diameter (um) [95 % over seeds] | PBE |")
     lines.append("|---|---|---|---|---|---|---|---|---|")
     lines += rows_out
     lines.append("")
@@ -233,11 +244,16 @@ def main():
                      f"fall in number and the growth of (r_i + r_j)^3 make alone); run / PBE = {rho / pbe_ratio:.4f} "
                      f"[{rlo / pbe_ratio:.4f}, {rhi / pbe_ratio:.4f}], what the pair statistics add beyond the "
                      f"mean-field balance (README: Gustavsson, Mehlig & Wilkinson 2008)")
-    lines.append(f"- early agreement (first row: N/N0 and mean volume of the balance inside the seeds' 95 % "
+    lines.append("- 95 % of N/N0: Student-t over the seeds, widened where needed to the Garwood interval of the "
+                 "pooled merge count; of the mean volume: that of N/N0 mapped through V/N (volume is conserved)")
+    lines.append(f"- early agreement (first row: N/N0 and mean volume of the balance inside the runs' 95 % "
                  f"intervals): {'PASS' if early_ok else 'FAIL'}")
     lines.append(f"- {collisions} collisions in all, {agglomerations} agglomerations, {friction} friction collisions; "
-                 f"volume leaving the balance through k > {K_MAX}: {lost:.2e} of the total")
-    lines.append(f"- {wall} s of wall time for the runs on {os.cpu_count()} cores")
+                 f"volume leaving the balance through k > {K_MAX}: {lost:+.1e} of the total (round-off)")
+    own = [s["run"]["wall_time_s"] for _, s, _ in runs]
+    lines.append(f"- wall time: the runs' own {sum(own):.0f} s in all ({sum(own) / seeds:.0f} s a seed, one thread "
+                 f"each, on a machine of {os.cpu_count()} cores shared with other work); {wall} s for the seeds "
+                 f"this invocation ran (finished seeds are kept)")
     print("\n".join(lines))
     return 0 if early_ok else 1
 
