@@ -141,7 +141,7 @@ def main():
     k, n = solve_pbe(q, times)
     m0 = n.sum(axis=1)
     m1 = (n * k).sum(axis=1)
-    lost = 1 - m1[-1] / m1[0]
+    volume_lost = 1 - m1[-1] / m1[0]
     pbe_n = m0 / m0[0]
     pbe_dmean = (n * q["d0_m"] * np.cbrt(k)).sum(axis=1) / m0
     pbe_vmean = m1 * v1 / m0
@@ -169,8 +169,8 @@ def main():
         # The seeds' spread holds the Poisson noise of the merges; estimated
         # from few seeds it can come out below it, so the interval of N/N0 is
         # at least the Garwood interval of the pooled merge count.
-        lost = sum(q["n0"] - float(rows[i]["particles"]) for _, _, rows in runs)
-        glo, ghi = garwood(lost)
+        merges = sum(q["n0"] - float(rows[i]["particles"]) for _, _, rows in runs)
+        glo, ghi = garwood(merges)
         total0 = seeds * q["n0"]
         rn = (rn[0], min(rn[1], 1 - ghi / total0), max(rn[2], 1 - glo / total0))
         # Volume is conserved: the mean volume is V/N, its interval that of N mapped.
@@ -249,7 +249,7 @@ def main():
     lines.append(f"- early agreement (first row: N/N0 and mean volume of the balance inside the runs' 95 % "
                  f"intervals): {'PASS' if early_ok else 'FAIL'}")
     lines.append(f"- {collisions} collisions in all, {agglomerations} agglomerations, {friction} friction collisions; "
-                 f"volume leaving the balance through k > {K_MAX}: {lost:+.1e} of the total (round-off)")
+                 f"volume leaving the balance through k > {K_MAX}: {volume_lost:+.1e} of the total (round-off)")
     own = [s["run"]["wall_time_s"] for _, s, _ in runs]
     lines.append(f"- wall time: the runs' own {sum(own):.0f} s in all ({sum(own) / seeds:.0f} s a seed, one thread "
                  f"each, on a machine of {os.cpu_count()} cores shared with other work); {wall} s for the seeds "
