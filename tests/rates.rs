@@ -188,4 +188,14 @@ fn plot_writes_the_figures_of_a_run_and_refuses_other_directories() {
         "{err}"
     );
     assert!(!empty.join("figures").exists());
+    // A summary.json that is not a run's: refused by the key it lacks.
+    std::fs::write(empty.join("summary.json"), "{\"case\": {}}").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
+        .arg("plot")
+        .arg(&empty)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no key `turbulence`"), "{err}");
 }

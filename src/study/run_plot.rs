@@ -35,6 +35,8 @@ struct SizeRow {
 
 /// What the figures need of a run directory.
 struct RunFiles {
+    /// `summary.json`'s path, for messages.
+    summary_path: PathBuf,
     summary: serde_json::Value,
     series: Vec<TimeRow>,
     sizes: Vec<SizeRow>,
@@ -91,21 +93,23 @@ fn load(dir: &Path) -> Result<RunFiles, String> {
     }
     let sizes = read_csv(&dir.join("size_distribution.csv"))?;
     Ok(RunFiles {
+        summary_path,
         summary,
         series,
         sizes,
     })
 }
 
-/// A number of `summary.json` at `path` (keys), or an error naming it.
-fn num(summary: &serde_json::Value, path: &[&str]) -> Result<f64, String> {
-    path.iter()
-        .fold(summary, |v, k| &v[*k])
+/// A number of `summary.json` at `keys`, or an error naming the file and key.
+fn num(f: &RunFiles, keys: &[&str]) -> Result<f64, String> {
+    keys.iter()
+        .fold(&f.summary, |v, k| &v[*k])
         .as_f64()
         .ok_or_else(|| {
             format!(
-                "summary.json: key `{}` is missing or not a number",
-                path.join(".")
+                "{}: key `{}` is missing or not a number: expected the summary.json of a sootpath run",
+                f.summary_path.display(),
+                keys.join(".")
             )
         })
 }
@@ -135,8 +139,8 @@ fn run_name(s: &serde_json::Value) -> String {
 /// agglomeration rates per output interval, against time.
 fn evolution(f: &RunFiles) -> Result<Figure, String> {
     let s = &f.summary;
-    let edge = num(s, &["case", "domain", "edge_m"])?;
-    let tau = num(s, &["turbulence", "kolmogorov_time_s"])?;
+    let edge = num(f, &["case", "domain", "edge_m"])?;
+    let tau = num(f, &["turbulence", "kolmogorov_time_s"])?;
     let n0 = f.series[0].particles;
     let volume = edge.powi(3);
     let t = |r: &TimeRow| r.time_s;
@@ -244,7 +248,7 @@ fn evolution(f: &RunFiles) -> Result<Figure, String> {
 /// The size distribution at up to `SIZE_TIMES` output times, as steps.
 fn size_distributions(f: &RunFiles) -> Result<Figure, String> {
     let s = &f.summary;
-    let tau = num(s, &["turbulence", "kolmogorov_time_s"])?;
+    let tau = num(f, &["turbulence", "kolmogorov_time_s"])?;
     // Rows grouped by output time, in time order (the file is written so).
     let mut times: Vec<f64> = Vec::new();
     let mut bins: BTreeMap<usize, Vec<&SizeRow>> = BTreeMap::new();
@@ -255,7 +259,12 @@ fn size_distributions(f: &RunFiles) -> Result<Figure, String> {
         bins.entry(times.len() - 1).or_default().push(r);
     }
     if times.is_empty() {
-        return Err("size_distribution.csv has no rows".into());
+        return Err(format!(
+            "{}: no rows, expected the size distribution of every output time",
+            f.summary_path
+                .with_file_name("size_distribution.csv")
+                .display()
+        ));
     }
     let last = times.len() - 1;
     let mut chosen: Vec<usize> = (0..SIZE_TIMES)
