@@ -512,7 +512,7 @@ impl Panel {
         }
     }
 
-    fn axes(&self) -> (Axis, Axis) {
+    pub(crate) fn axes(&self) -> (Axis, Axis) {
         let pts = || {
             self.series
                 .iter()

@@ -272,40 +272,64 @@ fn size_distributions(f: &RunFiles) -> Result<Figure, String> {
         .collect();
     chosen.dedup();
     let width = f.sizes[0].bin_upper_um - f.sizes[0].bin_lower_um;
-    let mut panel = Panel::new(
-        "",
-        "diameter d (μm)",
-        &format!("particles per {} μm bin", number(width)),
-    );
-    panel.log_y = true;
-    for (k, &i) in chosen.iter().enumerate() {
-        let pts = bins[&i]
-            .iter()
-            .filter(|r| r.count > 0.0)
-            .map(|r| Pt::new(0.5 * (r.bin_lower_um + r.bin_upper_um), r.count, f64::NAN))
-            .collect();
-        panel.series.push(Series {
+    let x_label = "diameter d (μm)";
+    let y_label = format!("particles per {} μm bin", number(width));
+    let series: Vec<Series> = chosen
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| Series {
             label: format!(
                 "t = {} s ({} τ_η)",
                 number(times[i]),
                 number((times[i] / tau * 100.0).round() / 100.0)
             ),
-            points: pts,
+            points: bins[&i]
+                .iter()
+                .filter(|r| r.count > 0.0)
+                .map(|r| Pt::new(0.5 * (r.bin_lower_um + r.bin_upper_um), r.count, f64::NAN))
+                .collect(),
             style: Style::Steps(width),
             colour: k,
             marker: k,
-        });
-    }
+        })
+        .collect();
+    // Small multiples on shared axes, as the sweep's size figures: overlaid,
+    // the later distributions would hide the earlier ones.
+    let mut all = Panel::new("", x_label, &y_label);
+    all.log_y = true;
+    all.series = series.clone();
+    let (xa, ya) = all.axes();
+    let panels = series
+        .iter()
+        .enumerate()
+        .map(|(k, one)| {
+            let mut p = Panel::new(&one.label, x_label, &y_label);
+            p.log_y = true;
+            p.x_axis = Some(xa.clone());
+            p.y_axis = Some(ya.clone());
+            p.series = vec![Series {
+                label: String::new(),
+                ..one.clone()
+            }];
+            if k > 0 {
+                p.reference = Some(series[0].clone());
+            }
+            p
+        })
+        .collect();
     Ok(Figure {
         title: format!("Size distributions: {}", run_name(s)),
-        panels: vec![panel],
-        columns: 1,
+        panels,
+        columns: 2,
         caption: vec![
-            "Steps: the run's own counts per bin (one realisation, no interval); empty bins are left out, so \
-             a step to the axis is a gap in the sizes."
+            "Steps: the run's own counts per bin (one realisation, no interval); empty bins are left out."
                 .into(),
+            format!(
+                "Grey area: {} (the first panel), for comparison.",
+                series[0].label
+            ),
         ],
-        panel_in: (8.0, 5.0),
+        panel_in: (5.5, 3.8),
         dpi: DPI,
     })
 }
