@@ -58,8 +58,16 @@ fn a_slow_head_on_pair_collides_once_at_a_long_step() {
     let r = run_case(&c, 1);
     assert_eq!(r.sim.counts.collisions, 1, "{:?}", r.sim.counts);
     // Contacts are exact on the paths at any dt / tau_p: a step past tau_p
-    // is no longer warned about (T_L is far longer here).
-    assert!(r.resolved.warnings.is_empty(), "{:?}", r.resolved.warnings);
+    // is no longer warned about (T_L is far longer here; the one warning is
+    // that a single collision gives no precise f_c).
+    assert!(
+        r.resolved
+            .warnings
+            .iter()
+            .all(|w| !w.contains("tau_p") && !w.contains("run.dt_s")),
+        "{:?}",
+        r.resolved.warnings
+    );
     // Friction collisions lose energy and the pair ends apart.
     let p = &r.sim.particles;
     assert!(r.sim.settings.bx.min_image(&p.pos[0], &p.pos[1]).norm() > D);
