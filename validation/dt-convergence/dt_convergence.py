@@ -20,13 +20,16 @@ bidisperse = ["particles.count=25000", "particles.second.count=25000", "particle
 hot = ["gas.temperature_k=773.15", "gas.velocity_m_s=4.0", "particles.diameter_m=3e-6"]
 # name, overrides, end time (s), the dt ladder (s), largest to smallest
 POINTS = [
-    ("baseline correlated, 5 um", correlated, 0.1, [2e-3, 1e-3, 5e-4, 2.5e-4]),
-    ("baseline correlated, tracers", correlated + ["motion.tracer=true"], 0.1, [2e-3, 1e-3, 5e-4, 2.5e-4]),
-    ("baseline correlated, 5 + 9 um", correlated + bidisperse, 0.1, [2e-3, 1e-3, 5e-4]),
+    # From 0.36 tau_eta down: where the held field stops being good enough.
+    ("baseline correlated, 5 um", correlated, 0.096, [8e-3, 4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4]),
+    ("baseline correlated, tracers", correlated + ["motion.tracer=true"], 0.096,
+     [8e-3, 4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4]),
+    ("baseline correlated, 5 + 9 um", correlated + bidisperse, 0.096, [4e-3, 2e-3, 1e-3, 5e-4]),
     ("baseline langevin, 5 um", [], 1e-3, [5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
-    ("500 C 4 m/s correlated, 3 um", correlated + hot, 0.3, [1.5e-3, 7.5e-4, 3.75e-4]),
-    # u' = 0.22 m/s here: at 5e-4 s the fastest particle of 5e4 moves half the box.
-    ("500 C 4 m/s langevin, 3 um", hot, 1e-3, [2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
+    ("500 C 4 m/s correlated, 3 um", correlated + hot, 0.3, [3e-3, 1.5e-3, 7.5e-4, 3.75e-4]),
+    # u' = 0.22 m/s here: at 2.5e-4 s the fastest of 5e4 particles (about 5 u')
+    # moves a quarter of the box, and the run refuses the step.
+    ("500 C 4 m/s langevin, 3 um", hot, 1e-3, [2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5, 5e-6]),
 ]
 
 
@@ -37,7 +40,11 @@ def run(overrides, end, dt, seed, tag):
            "--set", f"output.interval_s={end!r}", "--set", "output.write_events=false"]
     for o in overrides:
         cmd += ["--set", o]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        # A step the run refuses (its reach past half the box) is a row of
+        # the table, not the end of the script.
+        return done.stderr.strip().splitlines()[-1]
     with open(f"{out}/summary.json") as f:
         s = json.load(f)
     subprocess.run(["rm", "-rf", out], check=True)
@@ -78,8 +85,12 @@ for name, overrides, end, ladder in POINTS:
         print(f"{name}: dt = {dt:g} s, seeds {seed_base}-{seed_base + seeds - 1}", file=sys.stderr)
         runs = [run(overrides, end, dt, seed_base + s, f"r{s}") for s in range(seeds)]
         seed_base += seeds
-        rows.append((dt, stats(runs), runs[0]))
-    s0 = rows[0][2]
+        refused = [r for r in runs if isinstance(r, str)]
+        if refused:
+            rows.append((dt, None, refused[0]))
+        else:
+            rows.append((dt, stats(runs), runs[0]))
+    s0 = next(r[2] for r in rows if r[1] is not None)
     t = s0["turbulence"]
     tau_p = s0["stokes"]["relaxation_time_s"]
     print(f"## {name}\n")
@@ -87,7 +98,11 @@ for name, overrides, end, ladder in POINTS:
           f"T_L = {t['lagrangian_time_s']:.3e} s; overrides: `{' '.join(overrides) or '(none)'}`\n")
     print("| dt (s) | dt/tau_p | dt/tau_eta | collisions | agglomerations | f_a/f_c | vs next dt |")
     print("|---|---|---|---|---|---|---|")
-    for k, (dt, st, _) in enumerate(rows):
+    for k, (dt, st, why) in enumerate(rows):
+        if st is None:
+            print(f"| {dt:g} | {dt / tau_p:.3g} | {dt / t['kolmogorov_time_s']:.3g} | "
+                  f"refused: {why.removeprefix('error: ')} | | | |")
+            continue
         cells = []
         for key in ["collisions", "agglomerations", "f_a/f_c"]:
             if key in st:
@@ -96,7 +111,7 @@ for name, overrides, end, ladder in POINTS:
             else:
                 cells.append("(no collision)")
         verdict = ""
-        if k + 1 < len(rows):
+        if k + 1 < len(rows) and rows[k + 1][1] is not None:
             nxt = rows[k + 1][1]
             bad = []
             for key in ["collisions", "agglomerations", "f_a/f_c"]:
