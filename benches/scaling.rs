@@ -7,11 +7,16 @@
 //! - N = 1e7 at that volume fraction, 10 steps, median of 3: peak RSS per particle
 //!   and stepping cost per particle-step against the N = 1e5 figure;
 //! - the correlated model against langevin at N = 1e5;
-//! - the paper sweep with its replicates (only with `--sweep`: it takes minutes).
+//! - the paper sweep with its replicates (only with `--sweep`: it takes minutes);
+//! - the time to a `correlated` f_c at the baseline's conditions known to
+//!   +-1 % (10,000 collisions; only with `--answer`): the baseline's number
+//!   density in a 1.7 mm box (the largest the field holds, 3 eta), dt =
+//!   2e-3 s (0.09 tau_eta), stopped at 10,000 collisions.
 //!
 //! Run with `cargo bench --bench scaling`; options after `--`: `--runs N`
 //! (runs per median, default 5), `--threads N`, `--big` (also N = 1e7, which
-//! needs about 3 GB), `--sweep`. Benchmarks, not tests: nothing here asserts.
+//! needs about 3 GB), `--sweep`, `--answer`. Benchmarks, not tests: nothing
+//! here asserts.
 
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -224,6 +229,7 @@ fn main() {
     let runs = value("--runs").unwrap_or(5).max(1);
     let big = args.iter().any(|a| a == "--big");
     let sweep = args.iter().any(|a| a == "--sweep");
+    let answer = args.iter().any(|a| a == "--answer");
     let dir = tempfile::tempdir().expect("temporary directory");
     let out = dir.path().join("run");
     println!(
@@ -330,5 +336,73 @@ fn main() {
     } else {
         println!("paper sweep: not run (pass --sweep; it takes many minutes)");
     }
+    if answer {
+        time_to_answer(threads, runs.min(3), &out);
+    } else {
+        println!("correlated f_c to +-1 %: not run (pass --answer)");
+    }
     println!("load average at end: {}", load_average());
+}
+
+/// The route to a `correlated` f_c at the baseline's conditions with a
+/// +-1 % interval (10,000 collisions): the baseline's number density of
+/// 5e4 per mm^3 in a box of 1.7 mm (below 3 eta = 1.72 mm, the largest the
+/// field represents), dt = 2e-3 s (0.09 tau_eta, inside the dt-convergence
+/// table), stopped at the step that reaches 10,000 collisions. More
+/// particles in a larger box reach the count in less gas time than the
+/// 1 mm box would, so the population changes less on the way (4 % merged
+/// against 20 %).
+fn time_to_answer(threads: usize, runs: usize, out: &Path) {
+    let edge = 1.7e-3;
+    // The baseline case's 50000 particles per mm^3.
+    let n = (5e4 * (edge / 1e-3_f64).powi(3)).round() as u64;
+    let mut walls = Vec::new();
+    let mut last = serde_json::Value::Null;
+    for _ in 0..runs {
+        if out.exists() {
+            std::fs::remove_dir_all(out).expect("remove the last run's directory");
+        }
+        let mut args: Vec<String> = vec![
+            "run".into(),
+            BASELINE.into(),
+            "--out".into(),
+            out.display().to_string(),
+            "--threads".into(),
+            threads.to_string(),
+        ];
+        for s in [
+            "motion.model=correlated".to_string(),
+            format!("particles.count={n}"),
+            format!("domain.edge_m={edge:e}"),
+            "run.dt_s=2e-3".into(),
+            "run.end_time_s=2.0".into(),
+            "run.stop_at_collisions=10000".into(),
+            "output.interval_s=2e-2".into(),
+            "output.write_events=false".into(),
+        ] {
+            args.push("--set".into());
+            args.push(s);
+        }
+        let m = measure(&args);
+        walls.push((m.wall, m.cpu));
+        last = serde_json::from_str(
+            &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
+        )
+        .expect("summary.json parses");
+    }
+    walls.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (wall, cpu) = walls[walls.len() / 2];
+    let f = &last["frequencies"];
+    let f_c = f["f_c_per_m3_s"].as_f64().unwrap_or(f64::NAN);
+    let ci = &f["f_c_per_m3_s_ci95"];
+    let half = (ci[1].as_f64().unwrap_or(f64::NAN) - ci[0].as_f64().unwrap_or(f64::NAN)) / 2.0;
+    println!(
+        "correlated f_c to +-1 % (N = {n} in a {edge:e} m box, dt = 2e-3 s, stop at 10,000 \
+         collisions; median of {runs}): {wall:.2} s wall (target <= 5 s: {}), {cpu:.2} s CPU, \
+         {} collisions in {} s of gas time, f_c = {f_c:.4e} m^-3 s^-1 +- {:.2} %",
+        verdict(wall <= 5.0),
+        last["counts"]["collisions"],
+        last["run"]["end_time_s"],
+        100.0 * half / f_c
+    );
 }
