@@ -286,11 +286,13 @@ fn correlated_model(
     let eps = turbulence.epsilon_m2_s3;
     let (tau_eta, eta) = (turbulence.kolmogorov_time_s, turbulence.kolmogorov_length_m);
     let dt = case.run.dt_s;
-    if dt > 0.05 * tau_eta {
+    // validation/dt-convergence: the baseline's counts hold to 0.18 tau_eta
+    // and are 12 % high at 0.36; 0.1 keeps a margin below where they fail.
+    if dt > 0.1 * tau_eta {
         warnings.push(format!(
-            "motion.model = \"correlated\": run.dt_s = {dt:e} s is more than 0.05 tau_eta ({:.3e} s); the \
+            "motion.model = \"correlated\": run.dt_s = {dt:e} s is more than 0.1 tau_eta ({:.3e} s); the \
              fluid velocity seen is held for a step, so the field's time and space variation within a step is lost",
-            0.05 * tau_eta
+            0.1 * tau_eta
         ));
     }
     let edge = case.domain.edge_m;

@@ -310,13 +310,13 @@ fn the_step_limit_is_the_flows() {
         let c = case("cases/paper/baseline.toml", o);
         sootpath::run::resolve(&c).unwrap().warnings
     };
-    // Eleven and five tau_p: no warning.
+    // Eleven tau_p (0.015 T_L, 0.09 tau_eta): no warning.
     let long = "run.end_time_s=0.1";
     assert!(warned(&["run.dt_s=2e-3", long]).is_empty());
-    assert!(warned(&["run.dt_s=1e-3", long, "motion.model=\"correlated\""]).is_empty());
-    // Past 0.05 T_L under langevin, past 0.05 tau_eta under correlated.
+    assert!(warned(&["run.dt_s=2e-3", long, "motion.model=\"correlated\""]).is_empty());
+    // Past 0.05 T_L under langevin, past 0.1 tau_eta under correlated.
     let w = warned(&["run.dt_s=1e-2", long]);
     assert!(w.iter().any(|w| w.contains("0.05 T_L")), "{w:?}");
-    let w = warned(&["run.dt_s=1.25e-3", long, "motion.model=\"correlated\""]);
-    assert!(w.iter().any(|w| w.contains("0.05 tau_eta")), "{w:?}");
+    let w = warned(&["run.dt_s=2.5e-3", long, "motion.model=\"correlated\""]);
+    assert!(w.iter().any(|w| w.contains("0.1 tau_eta")), "{w:?}");
 }
