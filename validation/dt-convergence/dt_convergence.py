@@ -1,6 +1,8 @@
 """Runs the dt ladders of run.sh and prints the comparison table (Markdown).
 
-Arguments: the sootpath binary, the baseline case, a work folder, seeds per dt.
+Arguments: the sootpath binary, the baseline case, a work folder, seeds per
+dt, and optionally the first point to run (0: all, with the table's header;
+K: points K on, with the seeds a full run gives them).
 Standard errors: of the mean over a dt's seeds, floored at the Poisson (counts)
 or binomial (f_a/f_c) error of the pooled count, so that a few seeds that
 happen to agree closely do not make the test stricter than the counting noise.
@@ -12,6 +14,7 @@ import sys
 import time
 
 binary, case, work, seeds = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+first = int(sys.argv[5]) if len(sys.argv) > 5 else 0
 
 correlated = ['motion.model="correlated"']
 # Half the particles 9 um (tau_p about 5.8e-4 s): the box acceleration drifts the
@@ -25,7 +28,9 @@ POINTS = [
     ("baseline correlated, tracers", correlated + ["motion.tracer=true"], 0.096,
      [8e-3, 4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4]),
     ("baseline correlated, 5 + 9 um", correlated + bidisperse, 0.096, [4e-3, 2e-3, 1e-3, 5e-4]),
-    ("baseline langevin, 5 um", [], 1e-3, [5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 5e-6]),
+    # From 2.5e-4 s: at 5e-4 s the fastest particle's reach makes the cell list
+    # one or two cells an edge, and each re-test after a contact scans the box.
+    ("baseline langevin, 5 um", [], 1e-3, [2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5, 5e-6]),
     ("500 C 4 m/s correlated, 3 um", correlated + hot, 0.3, [3e-3, 1.5e-3, 7.5e-4, 3.75e-4]),
     # u' = 0.22 m/s here: at 2.5e-4 s the fastest of 5e4 particles (about 5 u')
     # moves a quarter of the box, and the run refuses the step.
@@ -74,12 +79,13 @@ def stats(runs):
 
 
 start = time.time()
-print("# dt convergence: collisions, agglomerations and f_a/f_c at dt and dt/2\n")
-print(f"{seeds} seeds per dt (each dt its own seeds); mean per run +- standard error; "
-      "PASS when |difference| <= 2 standard errors of the difference.\n")
+if first == 0:
+    print("# dt convergence: collisions, agglomerations and f_a/f_c at dt and dt/2\n")
+    print(f"{seeds} seeds per dt (each dt its own seeds); mean per run +- standard error; "
+          "PASS when |difference| <= 2 standard errors of the difference.\n")
 verdicts = []
-seed_base = 1
-for name, overrides, end, ladder in POINTS:
+seed_base = 1 + seeds * sum(len(p[3]) for p in POINTS[:first])
+for name, overrides, end, ladder in POINTS[first:]:
     rows = []
     for k, dt in enumerate(ladder):
         print(f"{name}: dt = {dt:g} s, seeds {seed_base}-{seed_base + seeds - 1}", file=sys.stderr)
@@ -126,5 +132,6 @@ for name, overrides, end, ladder in POINTS:
               + " | ".join(cells) + f" | {verdict} |")
     print(flush=True)
 passed = sum(v == "PASS" for v in verdicts)
+points = f" --from {first}" if first else ""
 print(f"{passed} of {len(verdicts)} comparisons PASS; {time.time() - start:.0f} s wall "
-      f"(`validation/dt-convergence/run.sh --seeds {seeds}`).")
+      f"(`validation/dt-convergence/run.sh --seeds {seeds}{points}`, sootpath {s0['run']['commit']}).")
