@@ -354,14 +354,51 @@ impl Simulation {
         self.queue.reset(n);
     }
 
-    /// The cell list for trajectory detection, sized by the pair search.
+    /// The cell list for trajectory detection, sized by the pair search:
+    /// by the extents relative to each cell's reference motion where they
+    /// need smaller cells than the absolute ones (a smooth flow carries
+    /// neighbours together), else by the absolute ones.
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
-        let p = &self.particles;
-        let edge = self.settings.bx.edge;
+        let dt = self.settings.dt;
         let current = self.grid.cells_per_edge();
-        let n = self
-            .search
-            .cells_per_edge(&p.diameter, edge, current)
+        // The step's paths wrote absolute extents.
+        let absolute = self.search.needed_reach(&self.particles.diameter);
+        let mut relative = current > 0;
+        if relative {
+            self.search.relative_extents(&self.paths, &self.grid, dt);
+            if self.search.needed_reach(&self.particles.diameter) >= absolute {
+                self.search.absolute_extents(&self.paths);
+                relative = false;
+            }
+        }
+        let n = self.cells_for_extents(current)?;
+        // The grid sorted at the end of the last step holds these very positions,
+        // in storage order; otherwise (the first step, a restart, a change of
+        // cell size) storage is sorted into the order of a new grid here.
+        if current != n {
+            self.sort_storage(n, Sort::MidStep);
+            if relative {
+                // New cells, new references: where they need larger cells
+                // than these, the absolute extents decide.
+                self.search.relative_extents(&self.paths, &self.grid, dt);
+                if self.search.needed_reach(&self.particles.diameter) > self.grid.cell_edge() {
+                    self.search.absolute_extents(&self.paths);
+                    let m = self.cells_for_extents(n)?;
+                    if m != n {
+                        self.sort_storage(m, Sort::MidStep);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Cells per edge for the extents the pair search holds, keeping
+    /// `current` where it fits.
+    fn cells_for_extents(&mut self, current: usize) -> Result<usize, SimulationError> {
+        let edge = self.settings.bx.edge;
+        self.search
+            .cells_per_edge(&self.particles.diameter, edge, current)
             .map_err(|e| {
                 SimulationError(format!(
                     "step {}: particles move up to {:.3e} m in one step (run.dt_s = {:e} s), so pairs within \
@@ -369,14 +406,7 @@ impl Simulation {
                      distances stop being unique: shorten run.dt_s or enlarge domain.edge_m",
                     self.step, e.largest_extent, self.settings.dt, e.needed, edge
                 ))
-            })?;
-        // The grid sorted at the end of the last step holds these very positions,
-        // in storage order; otherwise (the first step, a restart, a change of
-        // cell size) storage is sorted into the order of a new grid here.
-        if current != n {
-            self.sort_storage(n, Sort::MidStep);
-        }
-        Ok(())
+            })
     }
 
     /// Every pair that can touch within the step, queued in time order.

@@ -172,6 +172,11 @@ impl CellGrid {
         self.start[c] as usize..self.start[c + 1] as usize
     }
 
+    /// The flat index of particle `i`'s cell.
+    pub fn cell_of(&self, i: usize) -> usize {
+        self.cell_of[i] as usize
+    }
+
     /// Coordinates of particle `i`'s cell.
     pub fn coords_of(&self, i: usize) -> [usize; 3] {
         self.coords_of_cell(self.cell_of[i] as usize)

@@ -84,14 +84,15 @@ impl Reaches {
         inside.move_mask() as u32 & valid
     }
 
-    /// Whether slots `a` and `b` lie within their reaches of each other, the
-    /// nearest images across the periodic faces of a box of edge `edge`.
+    /// Whether slots `a` and `b` lie within their reaches of each other plus
+    /// `extra`, the nearest images across the periodic faces of a box of
+    /// edge `edge`.
     #[inline(always)]
-    fn near_pair(&self, a: usize, b: usize, edge: f32) -> bool {
+    fn near_pair(&self, a: usize, b: usize, edge: f32, extra: f32) -> bool {
         let (p, q) = (self.near[a], self.near[b]);
         let half = 0.5 * edge;
         let d = |k: usize| nearest_image(q[k] - p[k], edge, half);
-        let (dx, dy, dz, s) = (d(0), d(1), d(2), p[3] + q[3]);
+        let (dx, dy, dz, s) = (d(0), d(1), d(2), p[3] + q[3] + extra);
         dx * dx + dy * dy + dz * dz <= s * s
     }
 }
@@ -128,12 +129,29 @@ impl Motion<'_> {
 }
 
 /// The pair search's scratch, reused every step.
+///
+/// A pair's separation changes by the difference of the two displacements,
+/// which in a smooth flow is far smaller than either. So each particle's
+/// extent is measured from its block's *reference* motion (the mean end
+/// offset of the particles of a block of BLOCK^3 cells, reached linearly over
+/// the step): if the references of neighbouring blocks differ by at most
+/// `spread`, a pair in neighbouring cells (so in the same or neighbouring
+/// blocks) can only touch if its start separation is within the two radii,
+/// the two relative extents and `spread`. Each extent holds half
+/// of `spread`, so the reach of a pair is still the sum of two reaches, and
+/// cells can be as small as the relative motion allows, not the absolute.
 #[derive(Debug)]
 pub struct PairSearch {
     reaches: Reaches,
     chunk_candidates: Vec<Vec<Candidate>>,
-    /// Largest distance of each path from its start-of-step position, m.
+    /// Each path's largest distance from its block's reference motion plus
+    /// half the spread (or, with `relative` false, from its start), m.
     extent: Vec<f64>,
+    blocks: Blocks,
+    /// Whether the extents are relative to the blocks' references.
+    relative: bool,
+    /// The largest difference of the references of neighbouring blocks, m.
+    spread: f64,
     d_max: f64,
     ext_max: f64,
 }
@@ -144,10 +162,151 @@ impl Default for PairSearch {
             reaches: Reaches::default(),
             chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
             extent: Vec::new(),
+            blocks: Blocks::default(),
+            relative: false,
+            spread: 0.0,
             d_max: 0.0,
             ext_max: 0.0,
         }
     }
+}
+
+/// Cells per edge of a block, the unit of reference motion: large enough
+/// that the blocks are few (their references and spread cost little to
+/// find), small enough that a smooth flow varies little across one. In a
+/// correlated run the relative displacement over a step is about
+/// |grad u| dt of the separation (0.05-0.3 at dt = 1e-3 s at the baseline),
+/// so the spread grows with the block: 2 cut the correlated baseline's step
+/// by half (cells and pairs together), 1 and 4 by less (measured at
+/// dt = 1e-3 s, N = 5e4 and 2.5e5).
+const BLOCK: usize = 2;
+
+/// The blocks of cells of one grid, each with its reference motion.
+#[derive(Debug, Default)]
+struct Blocks {
+    /// Cells per edge of the grid the map is for (0: none yet).
+    grid_n: usize,
+    /// Blocks per edge.
+    n: usize,
+    /// Each cell's block.
+    of_cell: Vec<u32>,
+    /// Each block's reference end offset, m, and its particle count.
+    reference: Vec<Vec3>,
+    count: Vec<u32>,
+}
+
+impl Blocks {
+    /// Maps the cells of `grid` to blocks of BLOCK^3 cells (fewer at the far
+    /// faces), once per grid size.
+    fn map(&mut self, grid: &CellGrid) {
+        let g = grid.cells_per_edge();
+        if self.grid_n == g {
+            return;
+        }
+        self.grid_n = g;
+        self.n = g.div_ceil(BLOCK);
+        let nb = self.n;
+        self.of_cell = (0..g * g * g)
+            .map(|c| {
+                let (x, y, z) = (c / (g * g) / BLOCK, (c / g) % g / BLOCK, c % g / BLOCK);
+                ((x * nb + y) * nb + z) as u32
+            })
+            .collect();
+    }
+
+    /// Each block's mean end offset over its particles' `paths` (storage in
+    /// the grid's cell order), summed cell by cell in a fixed order.
+    fn measure(&mut self, paths: &[Path], grid: &CellGrid) {
+        let (g, nb) = (self.grid_n, self.n);
+        self.reference.resize(nb * nb * nb, Vec3::zeros());
+        self.count.resize(nb * nb * nb, 0);
+        self.reference
+            .par_iter_mut()
+            .zip(self.count.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (d, count))| {
+                let (bx, by, bz) = (b / (nb * nb), (b / nb) % nb, b % nb);
+                let (mut sum, mut n) = (Vec3::zeros(), 0u32);
+                for x in bx * BLOCK..((bx + 1) * BLOCK).min(g) {
+                    for y in by * BLOCK..((by + 1) * BLOCK).min(g) {
+                        // A row of cells along z is one range of slots.
+                        let row = (x * g + y) * g;
+                        let from = grid.cell_range(row + bz * BLOCK).start;
+                        let to = grid.cell_range(row + ((bz + 1) * BLOCK).min(g) - 1).end;
+                        for q in &paths[from..to] {
+                            sum += q.off0 + q.disp;
+                        }
+                        n += (to - from) as u32;
+                    }
+                }
+                *count = n;
+                *d = if n > 0 { sum / n as f64 } else { Vec3::zeros() };
+            });
+    }
+
+    /// The largest difference of the references of two non-empty blocks
+    /// that are periodic neighbours (or one block), m.
+    fn spread(&self) -> f64 {
+        // The 13 forward neighbours: the difference is symmetric.
+        const FORWARD: [[isize; 3]; 13] = [
+            [0, 0, 1],
+            [0, 1, -1],
+            [0, 1, 0],
+            [0, 1, 1],
+            [1, -1, -1],
+            [1, -1, 0],
+            [1, -1, 1],
+            [1, 0, -1],
+            [1, 0, 0],
+            [1, 0, 1],
+            [1, 1, -1],
+            [1, 1, 0],
+            [1, 1, 1],
+        ];
+        let n = self.n;
+        let wrap = |v: isize| {
+            let m = n as isize;
+            (if v < 0 {
+                v + m
+            } else if v >= m {
+                v - m
+            } else {
+                v
+            }) as usize
+        };
+        (0..self.reference.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&b| self.count[b] > 0)
+            .map(|b| {
+                let [x, y, z] = [b / (n * n), (b / n) % n, b % n].map(|v| v as isize);
+                let mut largest: f64 = 0.0;
+                for d in FORWARD {
+                    let o = (wrap(x + d[0]) * n + wrap(y + d[1])) * n + wrap(z + d[2]);
+                    if self.count[o] > 0 {
+                        largest = largest.max((self.reference[b] - self.reference[o]).norm());
+                    }
+                }
+                largest
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// The reference end offset of slot `k`'s block.
+    fn of(&self, grid: &CellGrid, k: usize) -> Vec3 {
+        self.reference[self.of_cell[grid.cell_of(k)] as usize]
+    }
+}
+
+/// A bound on the largest distance of `path` from the reference motion that
+/// reaches offset `d` at the end of a step of length `dt`, linearly from the
+/// start: the chord and the reference are both linear in time, so their
+/// difference is largest at an end, and the curve is within its bow of the
+/// chord.
+fn relative_extent(path: &Path, d: Vec3, dt: f64) -> f64 {
+    let start = path.off0 - d * (path.t0 / dt);
+    let end = path.off0 + path.disp - d;
+    start.norm().max(end.norm()) + path.bow
 }
 
 /// Cells per edge for `n` particles at a contact reach the box allows.
@@ -184,6 +343,19 @@ impl PairSearch {
         edge: f64,
         current: usize,
     ) -> Result<usize, ReachTooLong> {
+        let needed = self.needed_reach(diameter);
+        if 2.0 * needed >= edge {
+            return Err(ReachTooLong {
+                needed,
+                largest_extent: self.ext_max,
+            });
+        }
+        Ok(choose_cells(current, needed, diameter.len(), edge))
+    }
+
+    /// The cell edge the extents need: the largest diameter plus twice the
+    /// largest extent (with a hair to spare), m.
+    pub fn needed_reach(&mut self, diameter: &[f64]) -> f64 {
         (self.d_max, self.ext_max) = diameter
             .par_chunks(PASS_CHUNK)
             .zip(self.extent.par_chunks(PASS_CHUNK))
@@ -192,14 +364,7 @@ impl PairSearch {
                 (d, e.iter().fold(0.0, |a: f64, &b| a.max(b)))
             })
             .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
-        let needed = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9);
-        if 2.0 * needed >= edge {
-            return Err(ReachTooLong {
-                needed,
-                largest_extent: self.ext_max,
-            });
-        }
-        Ok(choose_cells(current, needed, diameter.len(), edge))
+        (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9)
     }
 
     /// The cells per edge to sort storage by at the end of this step, for
@@ -319,15 +484,53 @@ impl PairSearch {
         }
     }
 
-    /// Where the step stores each particle's extent: the largest distance of
-    /// its path from its start-of-step position, m (the step's paths give it).
+    /// Where the step stores each particle's absolute extent: the largest
+    /// distance of its path from its start-of-step position, m (the step's
+    /// paths give it; `relative_extents` replaces them).
     pub fn extents_mut(&mut self) -> &mut Vec<f64> {
+        self.relative = false;
+        self.spread = 0.0;
         &mut self.extent
     }
 
-    /// Particle `k` has a new path (and possibly a new diameter `d`).
-    pub fn path_changed(&mut self, k: usize, path: &Path, d: f64) {
-        self.extent[k] = path.extent();
+    /// Measures each particle's extent from its block's reference motion in
+    /// `grid` (storage in its cell order), for the paths at the start of the
+    /// step.
+    pub fn relative_extents(&mut self, paths: &[Path], grid: &CellGrid, dt: f64) {
+        self.blocks.map(grid);
+        self.blocks.measure(paths, grid);
+        self.spread = self.blocks.spread();
+        self.relative = true;
+        let (blocks, half) = (&self.blocks, 0.5 * self.spread);
+        self.extent
+            .par_chunks_mut(PASS_CHUNK)
+            .enumerate()
+            .for_each(|(c, e)| {
+                for (i, e) in e.iter_mut().enumerate() {
+                    let k = c * PASS_CHUNK + i;
+                    *e = relative_extent(&paths[k], blocks.of(grid, k), dt) + half;
+                }
+            });
+    }
+
+    /// Puts back absolute extents (distance from the start-of-step position).
+    pub fn absolute_extents(&mut self, paths: &[Path]) {
+        self.relative = false;
+        self.spread = 0.0;
+        self.extent
+            .par_iter_mut()
+            .zip(paths.par_iter())
+            .for_each(|(e, p)| *e = p.extent());
+    }
+
+    /// Particle `k` (slot `k` of `grid`) has a new path (and possibly a new
+    /// diameter `d`).
+    pub fn path_changed(&mut self, k: usize, path: &Path, d: f64, grid: &CellGrid, dt: f64) {
+        self.extent[k] = if self.relative {
+            relative_extent(path, self.blocks.of(grid, k), dt) + 0.5 * self.spread
+        } else {
+            path.extent()
+        };
         self.reaches.near[k][3] = reach(d, self.extent[k], self.reaches.margin);
         self.ext_max = self.ext_max.max(self.extent[k]);
         self.d_max = self.d_max.max(d);
@@ -353,14 +556,18 @@ impl PairSearch {
         let ma = motion.mover(a, &paths[a]);
         let ext_a = self.extent[a];
         let reach = ext_a + self.ext_max + 0.5 * (diameter[a] + self.d_max);
-        let layers = (reach / grid.cell_edge()).ceil() as usize;
+        // References L cells apart differ by up to L spreads, the reaches
+        // hold one: L layers cover a pair when reach + (L - 1) spread <= L h.
+        let (h, spread) = (grid.cell_edge(), self.spread);
+        let layers = ((reach - spread) / (h - spread)).ceil().max(1.0) as usize;
+        let extra = ((layers - 1) as f64 * spread * (1.0 + 1e-5)) as f32;
         let reaches = &self.reaches;
         let edge = bx.edge as f32;
         // Storage is in the grid's cell order (the step sorts it before the
         // pair search), so an entry of the cell list is a storage slot.
         grid.for_each_entry_near(grid.coords_of(a), layers, |j| {
             // Each path stays within its extent of its start-of-step position.
-            if !reaches.near_pair(a, j, edge) || j == a || !alive[j] {
+            if !reaches.near_pair(a, j, edge, extra) || j == a || !alive[j] {
                 return;
             }
             let home = bx.min_image(&pos[a], &pos[j]);
@@ -414,7 +621,7 @@ mod tests {
                 let [x, y, z, reach] = r.near[a];
                 let x = [x + s.x, y + s.y, z + s.z];
                 assert_eq!(r.hits(b, b + 1, x, reach), 1, "edge {edge}, pair {k}");
-                assert!(r.near_pair(a, b, edge as f32), "edge {edge}, pair {k}");
+                assert!(r.near_pair(a, b, edge as f32, 0.0), "edge {edge}, pair {k}");
             }
             // Lanes past `to` never count.
             assert_eq!(r.hits(0, 0, [0.0; 3], f32::MAX), 0);
