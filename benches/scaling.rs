@@ -11,7 +11,7 @@
 //! - the time to a `correlated` f_c at the baseline's conditions known to
 //!   +-1 % (10,000 collisions; only with `--answer`): the baseline's number
 //!   density in a 1.7 mm box (the largest the field holds, 3 eta), dt =
-//!   2e-3 s (0.09 tau_eta), stopped at 10,000 collisions.
+//!   1e-3 s (0.046 tau_eta), stopped at 10,000 collisions.
 //!
 //! Run with `cargo bench --bench scaling`; options after `--`: `--runs N`
 //! (runs per median, default 5), `--threads N`, `--big` (also N = 1e7, which
@@ -347,8 +347,9 @@ fn main() {
 /// The route to a `correlated` f_c at the baseline's conditions with a
 /// +-1 % interval (10,000 collisions): the baseline's number density of
 /// 5e4 per mm^3 in a box of 1.7 mm (below 3 eta = 1.72 mm, the largest the
-/// field represents), dt = 2e-3 s (0.09 tau_eta, inside the dt-convergence
-/// table), stopped at the step that reaches 10,000 collisions. More
+/// field represents), dt = 1e-3 s (0.046 tau_eta, inside the dt-convergence
+/// table; 2e-3 s makes the relative motion, and so the cells, larger),
+/// stopped at the step that reaches 10,000 collisions. More
 /// particles in a larger box reach the count in less gas time than the
 /// 1 mm box would, so the population changes less on the way (4 % merged
 /// against 20 %).
@@ -374,7 +375,7 @@ fn time_to_answer(threads: usize, runs: usize, out: &Path) {
             "motion.model=correlated".to_string(),
             format!("particles.count={n}"),
             format!("domain.edge_m={edge:e}"),
-            "run.dt_s=2e-3".into(),
+            "run.dt_s=1e-3".into(),
             "run.end_time_s=2.0".into(),
             "run.stop_at_collisions=10000".into(),
             "output.interval_s=2e-2".into(),
@@ -397,7 +398,7 @@ fn time_to_answer(threads: usize, runs: usize, out: &Path) {
     let ci = &f["f_c_per_m3_s_ci95"];
     let half = (ci[1].as_f64().unwrap_or(f64::NAN) - ci[0].as_f64().unwrap_or(f64::NAN)) / 2.0;
     println!(
-        "correlated f_c to +-1 % (N = {n} in a {edge:e} m box, dt = 2e-3 s, stop at 10,000 \
+        "correlated f_c to +-1 % (N = {n} in a {edge:e} m box, dt = 1e-3 s, stop at 10,000 \
          collisions; median of {runs}): {wall:.2} s wall (target <= 5 s: {}), {cpu:.2} s CPU, \
          {} collisions in {} s of gas time, f_c = {f_c:.4e} m^-3 s^-1 +- {:.2} %",
         verdict(wall <= 5.0),
