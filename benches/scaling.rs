@@ -76,10 +76,13 @@ fn measure(args: &[String]) -> Measure {
     }
 }
 
-/// A baseline run at `n` particles (box scaled to keep the volume fraction)
-/// for `steps` steps, with extra `--set` overrides.
-fn run_case(n: u64, steps: u64, threads: usize, extra: &[&str], out: &Path) -> Measure {
-    let edge = BASE_EDGE * (n as f64 / BASE_N).cbrt();
+/// `sootpath run` of the baseline into `out` on `threads` threads, with
+/// `--set` overrides.
+fn baseline_args<'a>(
+    out: &Path,
+    threads: usize,
+    sets: impl Iterator<Item = &'a str>,
+) -> Vec<String> {
     let mut args: Vec<String> = vec![
         "run".into(),
         BASELINE.into(),
@@ -88,15 +91,27 @@ fn run_case(n: u64, steps: u64, threads: usize, extra: &[&str], out: &Path) -> M
         "--threads".into(),
         threads.to_string(),
     ];
+    for s in sets {
+        args.push("--set".into());
+        args.push(s.into());
+    }
+    args
+}
+
+/// A baseline run at `n` particles (box scaled to keep the volume fraction)
+/// for `steps` steps, with extra `--set` overrides.
+fn run_case(n: u64, steps: u64, threads: usize, extra: &[&str], out: &Path) -> Measure {
+    let edge = BASE_EDGE * (n as f64 / BASE_N).cbrt();
     let sets = [
         format!("particles.count={n}"),
         format!("domain.edge_m={edge:e}"),
         format!("run.end_time_s={:e}", steps as f64 * DT),
     ];
-    for s in sets.iter().map(String::as_str).chain(extra.iter().copied()) {
-        args.push("--set".into());
-        args.push(s.into());
-    }
+    let args = baseline_args(
+        out,
+        threads,
+        sets.iter().map(String::as_str).chain(extra.iter().copied()),
+    );
     // The target's command writes a new directory: clear the last run's
     // first, outside the measured time (replacing it with --force would time
     // the removal of its files too).
@@ -363,15 +378,7 @@ fn time_to_answer(threads: usize, runs: usize, out: &Path) {
         if out.exists() {
             std::fs::remove_dir_all(out).expect("remove the last run's directory");
         }
-        let mut args: Vec<String> = vec![
-            "run".into(),
-            BASELINE.into(),
-            "--out".into(),
-            out.display().to_string(),
-            "--threads".into(),
-            threads.to_string(),
-        ];
-        for s in [
+        let sets = [
             "motion.model=correlated".to_string(),
             format!("particles.count={n}"),
             format!("domain.edge_m={edge:e}"),
@@ -380,11 +387,12 @@ fn time_to_answer(threads: usize, runs: usize, out: &Path) {
             "run.stop_at_collisions=10000".into(),
             "output.interval_s=2e-2".into(),
             "output.write_events=false".into(),
-        ] {
-            args.push("--set".into());
-            args.push(s);
-        }
-        let m = measure(&args);
+        ];
+        let m = measure(&baseline_args(
+            out,
+            threads,
+            sets.iter().map(String::as_str),
+        ));
         walls.push((m.wall, m.cpu));
         last = serde_json::from_str(
             &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),

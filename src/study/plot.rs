@@ -1274,6 +1274,34 @@ fn final_distribution(run_dir: &Path) -> Result<(f64, f64, BTreeMap<i64, f64>), 
 /// One series per value of `x`: the mean count per bin over replicates at the
 /// end time, as steps; more than three series are drawn as small multiples
 /// (one panel each, shared axes, the first series in grey behind the others).
+/// One log-y panel per series, titled by its label, on axes shared by all,
+/// each after the first drawn over the first as a reference: size
+/// distributions side by side.
+pub(crate) fn small_multiples(series: &[Series], x_label: &str, y_label: &str) -> Vec<Panel> {
+    let mut all = Panel::new("", x_label, y_label);
+    all.log_y = true;
+    all.series = series.to_vec();
+    let (xa, ya) = all.axes();
+    series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let mut p = Panel::new(&s.label, x_label, y_label);
+            p.log_y = true;
+            p.x_axis = Some(xa.clone());
+            p.y_axis = Some(ya.clone());
+            p.series = vec![Series {
+                label: String::new(),
+                ..s.clone()
+            }];
+            if k > 0 {
+                p.reference = Some(series[0].clone());
+            }
+            p
+        })
+        .collect()
+}
+
 pub fn size_figure(
     sweep: &Sweep,
     rows: &[Row],
@@ -1350,29 +1378,7 @@ pub fn size_figure(
         p.series = series;
         figure(f, head, vec![p], 1)
     } else {
-        // Small multiples with shared axes.
-        let mut all = Panel::new("", x_label, &y_label);
-        all.log_y = true;
-        all.series = series.clone();
-        let (xa, ya) = all.axes();
-        let panels = series
-            .iter()
-            .enumerate()
-            .map(|(k, s)| {
-                let mut p = Panel::new(&s.label, x_label, &y_label);
-                p.log_y = true;
-                p.x_axis = Some(xa.clone());
-                p.y_axis = Some(ya.clone());
-                p.series = vec![Series {
-                    label: String::new(),
-                    ..s.clone()
-                }];
-                if k > 0 {
-                    p.reference = Some(series[0].clone());
-                }
-                p
-            })
-            .collect();
+        let panels = small_multiples(&series, x_label, &y_label);
         let mut fig = figure(f, head, panels, 3);
         fig.panel_in = (f.width_in * 0.6, f.height_in * 0.75);
         fig

@@ -5,7 +5,7 @@
 //! a few output times.
 
 use crate::output::rates::rate;
-use crate::study::plot::{number, render, Figure, Panel, Pt, Series, Style};
+use crate::study::plot::{number, render, small_multiples, Figure, Panel, Pt, Series, Style};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -292,28 +292,7 @@ fn size_distributions(f: &RunFiles) -> Result<Figure, String> {
         .collect();
     // Small multiples on shared axes, as the sweep's size figures: overlaid,
     // the later distributions would hide the earlier ones.
-    let mut all = Panel::new("", x_label, &y_label);
-    all.log_y = true;
-    all.series = series.clone();
-    let (xa, ya) = all.axes();
-    let panels = series
-        .iter()
-        .enumerate()
-        .map(|(k, one)| {
-            let mut p = Panel::new(&one.label, x_label, &y_label);
-            p.log_y = true;
-            p.x_axis = Some(xa.clone());
-            p.y_axis = Some(ya.clone());
-            p.series = vec![Series {
-                label: String::new(),
-                ..one.clone()
-            }];
-            if k > 0 {
-                p.reference = Some(series[0].clone());
-            }
-            p
-        })
-        .collect();
+    let panels = small_multiples(&series, x_label, &y_label);
     Ok(Figure {
         title: format!("Size distributions: {}", run_name(s)),
         panels,
