@@ -209,7 +209,7 @@ fn evolution(f: &RunFiles) -> Result<Figure, String> {
     let mut caption = vec![format!(
         "Error bars: exact (Garwood) Poisson 95 % intervals of the count in each {}, as a rate per box \
          volume ({} m³) and time, drawn at its middle. N and the diameters are the run's own values \
-         (one realisation, no interval). N₀ = {n0}; τ_η = {} s.",
+         (one realisation, no interval). N₀ = {n0}; Kolmogorov time τ = {} s.",
         if pool == 1 {
             "output interval".to_string()
         } else {
@@ -276,7 +276,7 @@ fn size_distributions(f: &RunFiles) -> Result<Figure, String> {
         .enumerate()
         .map(|(k, &i)| Series {
             label: format!(
-                "t = {} s ({} τ_η)",
+                "t = {} s ({} Kolmogorov times)",
                 number(times[i]),
                 number((times[i] / tau * 100.0).round() / 100.0)
             ),
