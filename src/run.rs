@@ -379,6 +379,7 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
     if case.motion.model == MotionModel::Langevin {
         warnings.extend(langevin_step_warning(case, &turbulence));
     }
+    warnings.extend(celsius_warning(case));
     let motion = match case.motion.model {
         MotionModel::Langevin => FluidModel::Langevin(Langevin {
             u_rms: turbulence.u_rms_m_s,
@@ -574,6 +575,20 @@ fn machine_memory_bytes() -> Option<f64> {
     let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024.0)
+}
+
+/// A gas temperature below 200 K is far from any combustion or aerosol
+/// flow, and most likely a temperature in Celsius given as kelvin.
+fn celsius_warning(case: &Case) -> Option<String> {
+    let t = case.gas.temperature_k;
+    (t < 200.0).then(|| {
+        format!(
+            "gas.temperature_k = {t} K is below 200 K (air there is {:.3} kg/m^3): if it is a temperature \
+             in Celsius, give {} K",
+            Gas::air(t, case.gas.pressure_pa).density_kg_m3,
+            t + 273.15
+        )
+    })
 }
 
 /// `langevin` holds each particle's fluid velocity seen for a step: the

@@ -891,3 +891,18 @@ proptest! {
         prop_assert!(result.is_ok(), "panicked on {file} with {edits:?}");
     }
 }
+
+#[test]
+fn a_gas_temperature_that_looks_like_celsius_is_warned_about() {
+    let warned = |t: &str| {
+        let c = load(&[&format!("gas.temperature_k={t}")]).unwrap();
+        sootpath::run::resolve(&c).unwrap().warnings
+    };
+    let w = warned("20");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("gas.temperature_k = 20 K") && w.contains("give 293.15 K")),
+        "{w:?}"
+    );
+    assert!(!warned("293.15").iter().any(|w| w.contains("Celsius")));
+}
