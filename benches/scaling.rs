@@ -1,4 +1,4 @@
-//! The speed targets of issue 9, each printed beside its measured figure
+//! The project's speed targets, each printed beside its measured figure
 //! (whole-process runs of the release binary, events written):
 //! - the paper's baseline at N = 1e5, 100 steps: median wall of 5 runs, its
 //!   stages, and the floor under it: the fluid model's normal draws, pow and
@@ -248,7 +248,7 @@ fn main() {
     let dir = tempfile::tempdir().expect("temporary directory");
     let out = dir.path().join("run");
     println!(
-        "issue 9 speed targets: {cores} cores, {threads} threads, medians of {runs} whole-process runs"
+        "speed targets: {cores} cores, {threads} threads, medians of {runs} whole-process runs"
     );
     println!("load average at start: {}", load_average());
 

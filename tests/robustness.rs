@@ -1,4 +1,4 @@
-//! Hostile and careless input (issue 11): every case below once panicked,
+//! Hostile and careless input: every case below once panicked,
 //! hung, lost data or gave a silently wrong answer. Each must now give a
 //! clear error naming the input, or work. The property tests at the end
 //! mutate case files, events.csv and VTK files at random (a bounded number of
