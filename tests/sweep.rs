@@ -2,27 +2,9 @@
 //! and failure records, replicate statistics, and the figures.
 
 mod common;
-use common::read_csv;
-use sootpath::study::sweep::{self, Status, Sweep, SweepControl};
+use common::{quiet_sweep as control, read_csv, sweep_tables, write_sweep};
+use sootpath::study::sweep::{self, Status, Sweep};
 use std::path::Path;
-
-fn base() -> String {
-    common::repo("cases/paper/baseline.toml")
-        .display()
-        .to_string()
-}
-
-fn write_sweep(dir: &Path, body: &str) -> std::path::PathBuf {
-    let path = dir.join("sweep.toml");
-    std::fs::write(&path, format!("base = {:?}\n{body}", base())).unwrap();
-    path
-}
-
-fn control(threads: usize) -> SweepControl<'static> {
-    let mut c = SweepControl::new(threads);
-    c.quiet = true;
-    c
-}
 
 /// A tiny, quick case: 400 particles, 10 steps.
 const SMALL: &str =
@@ -238,11 +220,7 @@ replicates = 3
     );
     let s = Sweep::load(&path, &["collision.hamaker_j=1e-18".to_string()]).unwrap();
     let out = dir.path().join("out");
-    sweep::run_sweep(&s, &out, &control(2)).unwrap();
-    let rows = sweep::collect(&s, &out).unwrap();
-    sweep::write_tables(&s, &rows, &out).unwrap();
-    let results = read_csv(&out.join("results.csv"));
-    let stats = read_csv(&out.join("stats.csv"));
+    let (_, results, stats) = sweep_tables(&s, &out);
     assert_eq!(stats.len(), 2);
     for st in &stats {
         let reps: Vec<f64> = results

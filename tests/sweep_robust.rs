@@ -4,7 +4,8 @@
 //! directories, the number of cases at a time, and Ctrl-C keeping what is done.
 
 mod common;
-use sootpath::study::sweep::{self, Status, Sweep, SweepControl};
+use common::quiet_sweep as quiet;
+use sootpath::study::sweep::{self, Status, Sweep};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -29,12 +30,6 @@ fn one_case_sweep(dir: &Path, extra: &str) -> (PathBuf, Sweep) {
     let path = write(dir, "s.toml", &body);
     let s = Sweep::load(&path, &[]).unwrap();
     (path, s)
-}
-
-fn quiet(threads: usize) -> SweepControl<'static> {
-    let mut c = SweepControl::new(threads);
-    c.quiet = true;
-    c
 }
 
 /// 400 particles, 10 steps.

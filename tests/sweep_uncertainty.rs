@@ -4,27 +4,10 @@
 //! with few collisions are warned about.
 
 mod common;
-use common::read_csv;
+use common::{quiet_sweep as control, read_csv, sweep_tables, write_sweep};
 use sootpath::physics::uncertainty::{poisson_ci95, wilson_ci95};
-use sootpath::study::sweep::{self, pool_rate, pool_ratio, Sweep, SweepControl};
+use sootpath::study::sweep::{self, pool_rate, pool_ratio, Sweep};
 use std::path::Path;
-
-fn write_sweep(dir: &Path, body: &str) -> std::path::PathBuf {
-    let path = dir.join("sweep.toml");
-    let base = common::repo("cases/paper/baseline.toml");
-    std::fs::write(
-        &path,
-        format!("base = {:?}\n{body}", base.display().to_string()),
-    )
-    .unwrap();
-    path
-}
-
-fn control(threads: usize) -> SweepControl<'static> {
-    let mut c = SweepControl::new(threads);
-    c.quiet = true;
-    c
-}
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * b.abs().max(1e-300)
@@ -82,11 +65,7 @@ x = "particles.count"
     );
     let s = Sweep::load(&path, &[]).unwrap();
     let out = dir.path().join("out");
-    sweep::run_sweep(&s, &out, &control(2)).unwrap();
-    let rows = sweep::collect(&s, &out).unwrap();
-    sweep::write_tables(&s, &rows, &out).unwrap();
-    let results = read_csv(&out.join("results.csv"));
-    let stats = read_csv(&out.join("stats.csv"));
+    let (rows, results, stats) = sweep_tables(&s, &out);
     assert_eq!(stats.len(), 2);
     let num = |r: &std::collections::HashMap<String, String>, k: &str| -> f64 {
         r[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", r[k]))

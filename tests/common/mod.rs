@@ -3,6 +3,7 @@
 
 use sootpath::input::config::Case;
 use sootpath::run::{run, RunControl, RunResult};
+use sootpath::study::sweep::{self, Sweep, SweepControl};
 use std::path::{Path, PathBuf};
 
 pub fn repo(path: &str) -> PathBuf {
@@ -85,4 +86,36 @@ pub fn temp_dir_name(pid: u32, n: u64) -> String {
         (h ^ b as u32).wrapping_mul(0x01000193)
     });
     format!(".sootpath-{h:08x}-{pid}-{n}.tmp")
+}
+
+/// A sweep file `sweep.toml` in `dir` over the baseline case, with `body`.
+pub fn write_sweep(dir: &Path, body: &str) -> PathBuf {
+    let path = dir.join("sweep.toml");
+    let base = repo("cases/paper/baseline.toml");
+    std::fs::write(
+        &path,
+        format!("base = {:?}\n{body}", base.display().to_string()),
+    )
+    .unwrap();
+    path
+}
+
+/// Sweep settings on `threads` threads that print nothing.
+pub fn quiet_sweep(threads: usize) -> SweepControl<'static> {
+    let mut c = SweepControl::new(threads);
+    c.quiet = true;
+    c
+}
+
+/// A CSV file read back as rows of column name to text.
+pub type Table = Vec<std::collections::HashMap<String, String>>;
+
+/// Runs sweep `s` into `out` on 2 threads, writes its tables and returns
+/// its rows with `results.csv` and `stats.csv` read back.
+pub fn sweep_tables(s: &Sweep, out: &Path) -> (Vec<sweep::Row>, Table, Table) {
+    sweep::run_sweep(s, out, &quiet_sweep(2)).unwrap();
+    let rows = sweep::collect(s, out).unwrap();
+    sweep::write_tables(s, &rows, out).unwrap();
+    let results = read_csv(&out.join("results.csv"));
+    (rows, results, read_csv(&out.join("stats.csv")))
 }
