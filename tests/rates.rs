@@ -156,11 +156,14 @@ fn plot_writes_the_figures_of_a_run_and_refuses_other_directories() {
     let case = common::merging_case(&["output.write_events=false"]);
     let r = common::run_case(&case, 2);
     let (dir, out) = common::written(&r);
-    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
-        .arg("plot")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let plot = |dir: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_sootpath"))
+            .arg("plot")
+            .arg(dir)
+            .output()
+            .unwrap()
+    };
+    let o = plot(&out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for name in ["evolution", "size_distributions"] {
         let svg = std::fs::read_to_string(out.join(format!("figures/{name}.svg"))).unwrap();
@@ -176,11 +179,7 @@ fn plot_writes_the_figures_of_a_run_and_refuses_other_directories() {
     // A directory without a run's summary.json is refused, by name.
     let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
-        .arg("plot")
-        .arg(&empty)
-        .output()
-        .unwrap();
+    let o = plot(&empty);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -190,11 +189,7 @@ fn plot_writes_the_figures_of_a_run_and_refuses_other_directories() {
     assert!(!empty.join("figures").exists());
     // A summary.json that is not a run's: refused by the key it lacks.
     std::fs::write(empty.join("summary.json"), "{\"case\": {}}").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
-        .arg("plot")
-        .arg(&empty)
-        .output()
-        .unwrap();
+    let o = plot(&empty);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("no key `turbulence`"), "{err}");

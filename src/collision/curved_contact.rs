@@ -12,7 +12,7 @@
 //! paths whatever dt / tau_p, and no contact is missed that the curves make
 //! by more than that tolerance.
 
-use crate::collision::detection::swept_contact;
+use crate::collision::detection::{swept_contact, within_reach};
 use crate::fluid::path::{bow_factor, Path};
 use crate::periodic::Vec3;
 
@@ -54,24 +54,6 @@ impl Mover {
             (self.v0 - self.us).norm() * left * self.tau * bow_factor(l, -(-l).exp_m1())
         }
     }
-}
-
-/// Earliest fraction s in [0, 1] at which the chord from `r` to `r + w` comes
-/// within `reach`, approaching or not (a chord that starts within reach may
-/// hide a curve that dips in, so it counts at s = 0).
-pub fn within_reach(r: &Vec3, w: &Vec3, reach: f64) -> Option<f64> {
-    let c = r.norm_squared() - reach * reach;
-    if c <= 0.0 {
-        return Some(0.0);
-    }
-    let rw = r.dot(w);
-    let a = w.norm_squared();
-    let disc = rw * rw - a * c;
-    if (rw >= 0.0) | (disc < 0.0) {
-        return None;
-    }
-    let s = c / (-rw + disc.sqrt());
-    (s <= 1.0).then_some(s)
 }
 
 /// The pair's separation (from p to q) and how much of each particle's

@@ -9,17 +9,25 @@ use rand::Rng;
 /// approaching. Pairs that already touch and approach collide at s = 0; pairs
 /// that touch and separate do not collide.
 pub fn swept_contact(r: &Vec3, w: &Vec3, contact: f64) -> Option<f64> {
+    // The first approach within reach; one that starts touching counts only
+    // if the pair approaches.
+    within_reach(r, w, contact).filter(|&s| s > 0.0 || r.dot(w) < 0.0)
+}
+
+/// Earliest fraction s in [0, 1] at which the segment from `r` to `r + w`
+/// comes within `reach`, approaching or not: a segment that starts within
+/// reach counts at s = 0 (where it bounds a curve that may dip in).
+pub fn within_reach(r: &Vec3, w: &Vec3, reach: f64) -> Option<f64> {
+    let c = r.norm_squared() - reach * reach;
+    if c <= 0.0 {
+        return Some(0.0);
+    }
     let rw = r.dot(w);
-    let c = r.norm_squared() - contact * contact;
     let a = w.norm_squared();
     let disc = rw * rw - a * c;
     // One well-predicted test for the common miss: separating, or passing wide.
-    // (Touching pairs, c <= 0, always have disc >= 0.)
     if (rw >= 0.0) | (disc < 0.0) {
         return None;
-    }
-    if c <= 0.0 {
-        return Some(0.0);
     }
     // Smaller root of a s^2 + 2 rw s + c = 0, in the cancellation-free form.
     let s = c / (-rw + disc.sqrt());

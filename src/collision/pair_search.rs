@@ -7,7 +7,8 @@
 
 use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
-use crate::collision::curved_contact::{first_contact, within_reach, Mover};
+use crate::collision::curved_contact::{first_contact, Mover};
+use crate::collision::detection::within_reach;
 use crate::fluid::path::Path;
 use crate::periodic::{nearest_image, PeriodicBox, Vec3};
 use crate::storage::PASS_CHUNK;
