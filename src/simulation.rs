@@ -355,9 +355,9 @@ impl Simulation {
     }
 
     /// The cell list for trajectory detection, sized by the pair search:
-    /// by the extents relative to each cell's reference motion where they
-    /// need smaller cells than the absolute ones (a smooth flow carries
-    /// neighbours together), else by the absolute ones.
+    /// by the extents relative to the reference motion of each block of
+    /// cells where they need smaller cells than the absolute ones (a smooth
+    /// flow carries neighbours together), else by the absolute ones.
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
         let dt = self.settings.dt;
         let current = self.grid.cells_per_edge();
