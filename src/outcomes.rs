@@ -7,7 +7,7 @@ use crate::fluid::path::Path;
 use crate::fluid::MergedParticle;
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
-use crate::simulation::{CollisionEvent, DetectionMode, Outcome, Simulation};
+use crate::simulation::{toward, CollisionEvent, DetectionMode, Outcome, Simulation};
 use rand::Rng;
 use std::f64::consts::PI;
 
@@ -78,7 +78,7 @@ impl Simulation {
             );
             self.record(i, j, t, &contact, v_cr, rebound.regime.into(), None);
             for (k, v) in [(i, rebound.v1), (j, rebound.v2)] {
-                let (us, tau) = (self.particles.us[k], self.tau[k]);
+                let (us, tau) = (self.toward_of(k), self.tau[k]);
                 self.paths[k] = Path::start(t, self.offset_at(k, t), v, us, tau, dt);
                 self.particles.vel[k] = v;
                 self.queue.invalidate(k);
@@ -106,7 +106,12 @@ impl Simulation {
     /// its current path.
     fn velocity_at(&self, k: usize, t: f64) -> Vec3 {
         let p = &self.particles;
-        self.paths[k].velocity_at(t, p.vel[k], p.us[k], self.tau[k])
+        self.paths[k].velocity_at(t, p.vel[k], self.toward_of(k), self.tau[k])
+    }
+
+    /// What particle k relaxes toward over the step.
+    fn toward_of(&self, k: usize) -> Vec3 {
+        toward(&self.settings.forces, &self.target, &self.particles.us)[k]
     }
 
     /// Particle k's offset from its start-of-step position at time t into
@@ -115,7 +120,7 @@ impl Simulation {
         let p = &self.particles;
         let dt = self.settings.dt;
         self.paths[k]
-            .offset_at(t, dt, p.vel[k], p.us[k], self.tau[k])
+            .offset_at(t, dt, p.vel[k], self.toward_of(k), self.tau[k])
             .0
     }
 
@@ -213,9 +218,19 @@ impl Simulation {
             diameter_m: m.diameter,
             survivor_seen,
         });
-        self.paths[a] = Path::start(t, oa + m.offset_from_1, m.velocity, us, tau, dt);
+        let mut velocity = m.velocity;
+        let forces = self.settings.forces;
+        let target = if forces.active() {
+            let id = self.particles.id[a];
+            let target = forces.merged(self.step, t, dt, id, m.diameter, tau, us, &mut velocity);
+            self.target[a] = target;
+            target
+        } else {
+            us
+        };
+        self.paths[a] = Path::start(t, oa + m.offset_from_1, velocity, target, tau, dt);
         self.particles.diameter[a] = m.diameter;
-        self.particles.vel[a] = m.velocity;
+        self.particles.vel[a] = velocity;
         self.particles.us[a] = us;
         self.tau[a] = tau;
         self.alive[b] = false;

@@ -18,6 +18,10 @@ pub enum Purpose {
     BoxAcceleration = 7,
     /// Initial diameters drawn from a size distribution.
     InitialSize = 8,
+    /// Thermal (Brownian) forcing of each particle, per step.
+    Brownian = 9,
+    /// Thermal forcing of a merged particle for the rest of its step.
+    BrownianAfterMerge = 10,
 }
 
 /// SplitMix64 finaliser: a bijective mix with good avalanche.

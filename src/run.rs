@@ -7,7 +7,9 @@ use crate::fluid::box_acceleration::{
     acceleration_rms, damping_ratio, time_scales, BoxAcceleration, SecondOrder,
 };
 use crate::fluid::correlated::{Correlated, FieldReport, FieldSpec};
+use crate::fluid::forces::{Forces, Thermal};
 use crate::fluid::langevin::Langevin;
+use crate::fluid::still::Still;
 use crate::fluid::{Drag, FluidModel};
 use crate::input::config::{
     Case, Detection, MotionModel, OpenFoamSampleKind, PartnerCorrelation, Placement,
@@ -16,11 +18,14 @@ use crate::input::config::{
 use crate::lineage::Lineage;
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
-use crate::physics::drag::StokesNumbers;
+use crate::physics::brownian::{diffusivity, fuchs_kernel, transient_factor};
+use crate::physics::drag::{relaxation_time, StokesNumbers};
 use crate::physics::gas::Gas;
 use crate::physics::kinetic::{
     contact_g0, kinetic_collisions, mean_relative_speed, pair_sums, saffman_turner_collisions,
 };
+use crate::physics::settling::{gravitational_kernel, terminal_speed};
+use crate::physics::size_classes::SizeClasses;
 use crate::physics::turbulence::{fluent_estimate, Turbulence};
 use crate::physics::uncertainty::few_collisions_warning;
 use crate::progress::Progress;
@@ -203,6 +208,18 @@ pub struct Theory {
     /// the mean relative speed of two velocities of equal rms and correlation R.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kinetic_correlated_collisions: Option<f64>,
+    /// With gravity: differential settling, sum over pairs of
+    /// pi R^2 |v_t,i - v_t,j| g_0 t / V (collision efficiency 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gravitational_collisions: Option<f64>,
+    /// With Brownian motion: Fuchs's kernel of absorbing pairs with
+    /// Smoluchowski's transient from the uniform initial placement,
+    /// sum over pairs of K_F (t + 2 R (t / (pi D_12))^1/2) g_0 / V.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brownian_collisions: Option<f64>,
+    /// With Brownian motion: Fuchs's steady kernel alone, sum over pairs of K_F g_0 t / V.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brownian_steady_collisions: Option<f64>,
 }
 
 /// The initial diameters of a case, in id order, m.
@@ -266,12 +283,115 @@ fn theory(
             Some(kinetic * (1.0 - sommerfeld_correlation(stokes.lagrangian)).sqrt())
         }
     };
+    let (gravitational_collisions, brownian) = mechanism_collisions(case, sizes, gas, g0, t);
     Theory {
         kinetic_collisions: kinetic,
         saffman_turner_collisions: saffman_turner_collisions(&sums, volume, shear, g0, t),
         contact_g0: g0,
         kinetic_correlated_collisions,
+        gravitational_collisions,
+        brownian_collisions: brownian.map(|b| b.0),
+        brownian_steady_collisions: brownian.map(|b| b.1),
     }
+}
+
+/// One particle size under the case's forces (`summary.json`'s `forces`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SizeResponse {
+    pub diameter_m: f64,
+    /// Relaxation time at the terminal settling slip (zero slip without gravity), s.
+    pub relaxation_time_s: f64,
+    /// Terminal settling speed |v_t| with the model's drag law, m/s.
+    pub settling_speed_m_s: f64,
+    /// Stokes-Einstein diffusivity k T tau_p / m = k T C_c / (3 pi mu d), m^2/s.
+    pub diffusivity_m2_s: f64,
+    /// Per-component thermal velocity std (k T / m)^1/2, m/s.
+    pub thermal_velocity_std_m_s: f64,
+}
+
+/// The response of a particle of diameter `d` to the case's gravity and
+/// thermal forcing (whether or not they are on).
+pub fn size_response(case: &Case, gas: &Gas, d: f64) -> SizeResponse {
+    let rho = case.particles.density_kg_m3;
+    let g = Vec3::from(case.forces.gravity_m_s2).norm();
+    let settling = terminal_speed(d, rho, g, gas);
+    let tau = relaxation_time(d, rho, settling, gas);
+    let thermal = Thermal {
+        temperature_k: gas.temperature_k,
+        density_kg_m3: rho,
+        seed: 0,
+    };
+    let s = thermal.velocity_variance(d);
+    SizeResponse {
+        diameter_m: d,
+        relaxation_time_s: tau,
+        settling_speed_m_s: settling,
+        diffusivity_m2_s: diffusivity(s, tau),
+        thermal_velocity_std_m_s: s.sqrt(),
+    }
+}
+
+/// Expected collisions over the run from differential settling and from
+/// Brownian motion (with and without the transient), for the initial
+/// population, where those forces are on.
+fn mechanism_collisions(
+    case: &Case,
+    sizes: &[f64],
+    gas: &Gas,
+    g0: f64,
+    t: f64,
+) -> (Option<f64>, Option<(f64, f64)>) {
+    let f = &case.forces;
+    if !(f.gravity_on() || f.brownian) {
+        return (None, None);
+    }
+    let volume = case.domain.edge_m.powi(3);
+    let classes = SizeClasses::of(sizes);
+    let responses: Vec<SizeResponse> = classes
+        .diameter_m
+        .iter()
+        .map(|&d| size_response(case, gas, d))
+        .collect();
+    let of = |d: f64| {
+        let k = classes
+            .diameter_m
+            .partition_point(|&x| x < d)
+            .min(responses.len() - 1);
+        responses[k]
+    };
+    let gravitational = f.gravity_on().then(|| {
+        classes.pair_sum(|a, b| {
+            gravitational_kernel(
+                0.5 * a,
+                0.5 * b,
+                of(a).settling_speed_m_s,
+                of(b).settling_speed_m_s,
+            )
+        }) * g0
+            * t
+            / volume
+    });
+    let brownian = f.brownian.then(|| {
+        let rho = case.particles.density_kg_m3;
+        let mass = |d: f64| rho * PI / 6.0 * d * d * d;
+        let kernel = |a: f64, b: f64| {
+            fuchs_kernel(
+                [a, b],
+                [of(a).diffusivity_m2_s, of(b).diffusivity_m2_s],
+                [mass(a), mass(b)],
+                gas.temperature_k,
+            )
+        };
+        let steady = classes.pair_sum(kernel) * g0 * t / volume;
+        let with_transient = classes.pair_sum(|a, b| {
+            let d12 = of(a).diffusivity_m2_s + of(b).diffusivity_m2_s;
+            kernel(a, b) * transient_factor(0.5 * (a + b), d12, t)
+        }) * g0
+            * t
+            / volume;
+        (with_transient, steady)
+    });
+    (gravitational, brownian)
 }
 
 /// The `correlated` model of a case, and its warnings.
@@ -398,7 +518,17 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
             drag,
             &mut warnings,
         ))),
+        MotionModel::Still => FluidModel::Still(Still { drag }),
     };
+    let forces = Forces {
+        gravity: Vec3::from(case.forces.gravity_m_s2),
+        thermal: case.forces.brownian.then_some(Thermal {
+            temperature_k: gas.temperature_k,
+            density_kg_m3: case.particles.density_kg_m3,
+            seed: case.run.seed,
+        }),
+    };
+    warnings.extend(brownian_step_warning(case, &gas, sizes));
     let field = match &motion {
         FluidModel::Correlated(c) => Some(c.report()),
         _ => None,
@@ -485,6 +615,7 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
             agglomeration: c.agglomeration,
             critical_diameter: c.critical_diameter,
             ghost: c.ghost,
+            forces,
         },
         turbulence,
         stokes,
@@ -587,6 +718,32 @@ fn celsius_warning(case: &Case) -> Option<String> {
              in Celsius, give {} K",
             Gas::air(t, case.gas.pressure_pa).density_kg_m3,
             t + 273.15
+        )
+    })
+}
+
+/// Brownian motion within a step is carried on the smooth drag curve
+/// between its exact end points (docs/model.md section 9): a contact the
+/// thermal wandering within a step would have made is missed, which
+/// matters once a step's diffusive displacement (6 D dt)^1/2 is a sizeable
+/// part of the smallest contact radius.
+fn brownian_step_warning(case: &Case, gas: &Gas, sizes: &[f64]) -> Option<String> {
+    if !case.forces.brownian {
+        return None;
+    }
+    let d = sizes.iter().copied().fold(f64::INFINITY, f64::min);
+    if !d.is_finite() {
+        return None;
+    }
+    let r = size_response(case, gas, d);
+    let dt = case.run.dt_s;
+    let spread = (6.0 * r.diffusivity_m2_s * dt).sqrt();
+    (spread > 0.1 * d).then(|| {
+        format!(
+            "forces.brownian: a step's diffusive displacement (6 D dt)^1/2 = {spread:.3e} m is more than 0.1 of the \
+             smallest diameter ({d:.3e} m), so contacts made by the thermal wandering within a step are missed; \
+             expected run.dt_s <= {:.3e} s",
+            dt * (0.1 * d / spread).powi(2)
         )
     })
 }

@@ -13,6 +13,7 @@ use crate::collision::encounters::Encounters;
 use crate::collision::outcome::{CriticalDiameter, Material};
 use crate::collision::pair_search::{cells_for_count, Motion, PairSearch};
 use crate::collision::stochastic_cells::StochasticCells;
+use crate::fluid::forces::Forces;
 use crate::fluid::path::Path;
 use crate::fluid::{FluidModel, ParticleView};
 use crate::particles::{Particles, PermuteScratch};
@@ -78,6 +79,8 @@ pub struct Settings {
     pub material: Material,
     pub agglomeration: bool,
     pub critical_diameter: CriticalDiameter,
+    /// Gravity and Brownian motion (docs/model.md section 9).
+    pub forces: Forces,
 }
 
 /// Wall time spent in each stage of the step so far, s (as rapier's
@@ -155,6 +158,10 @@ pub struct Simulation {
     // The state of the current step.
     /// Each particle's relaxation time over the step, s.
     pub(crate) tau: Vec<f64>,
+    /// With forces beside the fluid: what each particle relaxes toward over
+    /// the step (its fluid velocity seen, its settling velocity and its
+    /// thermal drift), m/s; empty without (then it is the fluid velocity seen).
+    pub(crate) target: Vec<Vec3>,
     /// Each particle's path over the rest of the step.
     pub(crate) paths: Vec<Path>,
     /// False once a particle has been absorbed in this step.
@@ -187,6 +194,21 @@ impl Simulation {
             diameter: &p.diameter,
         };
         fluid.initial(view, &mut p.vel, &mut p.us);
+        let forces = settings.forces;
+        if forces.active() {
+            // The relaxation time at the settling slip: one fixed-point pass from zero slip.
+            let (gas, rho, g) = (
+                settings.gas,
+                settings.material.density_kg_m3,
+                forces.gravity.norm(),
+            );
+            let tau: Vec<f64> = p
+                .diameter
+                .iter()
+                .map(|&d| relaxation_time(d, rho, relaxation_time(d, rho, 0.0, &gas) * g, &gas))
+                .collect();
+            forces.initial(&p.id, &p.diameter, &tau, &mut p.vel);
+        }
         let sum_d = particles.diameter.iter().sum();
         Simulation::assemble(settings, fluid, particles, sum_d)
     }
@@ -211,6 +233,7 @@ impl Simulation {
             stage_times: StageTimes::default(),
             fluid,
             tau: Vec::with_capacity(n),
+            target: Vec::new(),
             paths: Vec::with_capacity(n),
             alive: Vec::with_capacity(n),
             grid: CellGrid::default(),
@@ -260,6 +283,7 @@ impl Simulation {
     /// Frees the scratch of the step (the next step would grow it again).
     pub fn release_scratch(&mut self) {
         self.tau = Vec::new();
+        self.target = Vec::new();
         self.paths = Vec::new();
         self.alive = Vec::new();
         self.grid = CellGrid::default();
@@ -340,9 +364,22 @@ impl Simulation {
             &mut p.us,
             &mut self.tau,
         );
+        let forces = self.settings.forces;
+        if forces.active() {
+            forces.step(
+                self.step,
+                dt,
+                &p.id,
+                &p.diameter,
+                &self.tau,
+                &p.us,
+                &mut p.vel,
+                &mut self.target,
+            );
+        }
         p.vel
             .par_iter()
-            .zip(p.us.par_iter())
+            .zip(toward(&forces, &self.target, &p.us).par_iter())
             .zip(self.tau.par_iter())
             .map(|((&v, &us), &tau)| {
                 let q = Path::start(0.0, Vec3::zeros(), v, us, tau, dt);
@@ -414,7 +451,7 @@ impl Simulation {
         let p = &self.particles;
         let motion = Motion {
             vel: &p.vel,
-            us: &p.us,
+            us: toward(&self.settings.forces, &self.target, &p.us),
             tau: &self.tau,
         };
         self.search.find(
@@ -459,7 +496,7 @@ impl Simulation {
         let p = &self.particles;
         let motion = Motion {
             vel: &p.vel,
-            us: &p.us,
+            us: toward(&self.settings.forces, &self.target, &p.us),
             tau: &self.tau,
         };
         self.search.retest(
@@ -483,11 +520,12 @@ impl Simulation {
         let bx = self.settings.bx;
         let p = &mut self.particles;
         let keys = self.grid.keys_mut(p.len());
+        let us = toward(&self.settings.forces, &self.target, &p.us);
         p.pos
             .par_chunks_mut(PASS_CHUNK)
             .zip(p.vel.par_chunks_mut(PASS_CHUNK))
             .zip(
-                p.us.par_chunks(PASS_CHUNK)
+                us.par_chunks(PASS_CHUNK)
                     .zip(self.paths.par_chunks(PASS_CHUNK)),
             )
             .zip(keys.par_chunks_mut(PASS_CHUNK))
@@ -612,6 +650,9 @@ impl Simulation {
             let scratch = &mut self.sort_scratch.scalars;
             gather(&mut self.tau, order, scratch);
             gather(self.search.extents_mut(), order, scratch);
+            if !self.target.is_empty() {
+                permute_in_place(&mut self.target, order);
+            }
             permute_in_place(&mut self.paths, order);
         }
         self.grid.adopt_order();
@@ -619,6 +660,16 @@ impl Simulation {
         let p = &self.particles;
         self.encounters
             .prune(&p.pos, &p.diameter, &self.settings.bx);
+    }
+}
+
+/// What the particles relax toward over the step: with forces beside the
+/// fluid their targets, else their fluid velocities seen.
+pub(crate) fn toward<'a>(forces: &Forces, target: &'a [Vec3], us: &'a [Vec3]) -> &'a [Vec3] {
+    if forces.active() {
+        target
+    } else {
+        us
     }
 }
 

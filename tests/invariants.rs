@@ -142,11 +142,26 @@ fn volume_bookkeeping_fates_and_lineage() {
 
 #[test]
 fn results_do_not_depend_on_thread_count() {
-    for detection in ["trajectory", "stochastic", "paper"] {
-        let case = common::merging_case(&[
-            "particles.count=4000",
-            &format!("collision.detection=\"{detection}\""),
-        ]);
+    // The three detection modes, and with gravity and Brownian motion on
+    // (their draws come from per-particle streams too).
+    let forces = [
+        "forces.gravity_m_s2=[0.0, 0.0, -9.81]",
+        "forces.brownian=true",
+    ];
+    for (detection, extra) in [
+        ("trajectory", &[][..]),
+        ("stochastic", &[]),
+        ("paper", &[]),
+        ("trajectory", &forces[..]),
+        ("stochastic", &forces[..1]),
+    ] {
+        let mut o = vec![
+            "particles.count=4000".to_string(),
+            format!("collision.detection=\"{detection}\""),
+        ];
+        o.extend(extra.iter().map(|s| s.to_string()));
+        let o: Vec<&str> = o.iter().map(|s| s.as_str()).collect();
+        let case = common::merging_case(&o);
         let dir = tempfile::tempdir().unwrap();
         let mut texts = Vec::new();
         for threads in [1, 3] {

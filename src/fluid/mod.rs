@@ -2,9 +2,10 @@
 //! each (docs/model.md section 4, docs/correlated.md sections 3-5): `langevin`
 //! (independent Ornstein-Uhlenbeck velocity per particle), `ballistic` (no
 //! fluid: constant velocities), `correlated` (one gradient-matched field in
-//! the box plus the box acceleration of `box_acceleration`), and the exact
-//! response of a particle over a step (`path`). May use `physics` and the
-//! crate's foundations (`periodic`, `rng`).
+//! the box plus the box acceleration of `box_acceleration`), `still` (gas at
+//! rest), the forces beside the fluid (`forces`: gravity, Brownian motion)
+//! and the exact response of a particle over a step (`path`). May use
+//! `physics` and the crate's foundations (`periodic`, `rng`).
 //!
 //! The step reaches every model through [`FluidModel`]: at t = 0 it asks for
 //! initial velocities; each step it asks, for every particle, for the velocity
@@ -14,8 +15,10 @@
 pub mod ballistic;
 pub mod box_acceleration;
 pub mod correlated;
+pub mod forces;
 pub mod langevin;
 pub mod path;
+pub mod still;
 
 use crate::periodic::Vec3;
 use crate::physics::drag::relaxation_time;
@@ -61,6 +64,7 @@ pub enum FluidModel {
     Langevin(langevin::Langevin),
     Ballistic(ballistic::Ballistic),
     Correlated(Box<correlated::Correlated>),
+    Still(still::Still),
 }
 
 impl FluidModel {
@@ -91,6 +95,7 @@ impl FluidModel {
             FluidModel::Langevin(m) => m.initial(p, vel, us),
             FluidModel::Ballistic(m) => m.initial(p, vel, us),
             FluidModel::Correlated(m) => m.initial(p, vel, us),
+            FluidModel::Still(_) => still::Still::initial(vel, us),
         }
     }
 
@@ -112,6 +117,7 @@ impl FluidModel {
             FluidModel::Langevin(m) => m.seen(step, p, vel, us, tau),
             FluidModel::Ballistic(_) => ballistic::Ballistic::seen(us, tau),
             FluidModel::Correlated(m) => m.seen(step, time, p, vel, us, tau),
+            FluidModel::Still(m) => m.seen(p, vel, us, tau),
         }
     }
 
@@ -122,6 +128,7 @@ impl FluidModel {
             FluidModel::Langevin(l) => l.merged(m),
             FluidModel::Ballistic(_) => (Vec3::zeros(), f64::INFINITY),
             FluidModel::Correlated(c) => c.merged(m),
+            FluidModel::Still(s) => s.merged(m),
         }
     }
 
@@ -133,6 +140,7 @@ impl FluidModel {
             FluidModel::Langevin(m) => m.u_rms,
             FluidModel::Ballistic(m) => m.velocity_std,
             FluidModel::Correlated(m) => m.u_rms,
+            FluidModel::Still(_) => 0.0,
         }
     }
 }

@@ -35,6 +35,8 @@ pub struct Case {
     #[serde(default)]
     pub collision: CollisionSpec,
     #[serde(default)]
+    pub forces: ForcesSpec,
+    #[serde(default)]
     pub output: OutputSpec,
 }
 
@@ -385,13 +387,15 @@ pub enum MotionModel {
     Langevin,
     Ballistic,
     Correlated,
+    Still,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MotionSpec {
     /// `langevin` (independent Ornstein-Uhlenbeck fluid velocity seen),
-    /// `ballistic` or `correlated` (one gradient-matched field in the box).
+    /// `ballistic`, `correlated` (one gradient-matched field in the box) or
+    /// `still` (gas at rest: drag and the `forces` only).
     #[serde(default = "default_motion")]
     pub model: MotionModel,
     /// Per-component standard deviation of the Maxwellian velocities, m/s (ballistic).
@@ -486,6 +490,24 @@ pub struct CollisionSpec {
     /// particle's, docs/correlated.md section 7).
     #[serde(default, skip_serializing_if = "PartnerCorrelation::is_none")]
     pub partner_correlation: PartnerCorrelation,
+}
+
+/// Forces beside the fluid's drag (docs/model.md section 9).
+#[derive(Debug, Clone, Serialize, Deserialize, Default, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ForcesSpec {
+    /// Gravitational acceleration [gx, gy, gz] in the box, m/s^2; all zeros = off.
+    #[serde(default)]
+    pub gravity_m_s2: [f64; 3],
+    /// Thermal (Brownian) forcing of each particle at the gas temperature.
+    #[serde(default)]
+    pub brownian: bool,
+}
+
+impl ForcesSpec {
+    pub fn gravity_on(&self) -> bool {
+        self.gravity_m_s2 != [0.0; 3]
+    }
 }
 
 /// The partner velocity of the P_12 draw in `stochastic` detection.
@@ -913,7 +935,14 @@ impl Case {
                     "no value: it applies only to motion.model = \"ballistic\" (langevin takes u' from k)",
                 ))
             }
-            (MotionModel::Langevin | MotionModel::Correlated, None) => {}
+            (MotionModel::Langevin | MotionModel::Correlated | MotionModel::Still, None) => {}
+            (MotionModel::Still, Some(s)) => {
+                return Err(err(
+                    "motion.velocity_std_m_s",
+                    num(s),
+                    "no value: it applies only to motion.model = \"ballistic\" (the still gas has no velocity)",
+                ))
+            }
             (MotionModel::Correlated, Some(s)) => {
                 return Err(err(
                     "motion.velocity_std_m_s",
@@ -923,6 +952,7 @@ impl Case {
             }
         }
         self.validate_correlated(origin)?;
+        self.validate_forces(origin)?;
         let c = &self.collision;
         if p.placement == Placement::Poisson && !c.ghost {
             return Err(err(
@@ -1021,6 +1051,75 @@ impl Case {
                 "0".into(),
                 "a whole number of collisions of at least 1 to stop at (leave the key out to run to run.end_time_s)",
             ));
+        }
+        Ok(())
+    }
+
+    /// Gravity and Brownian motion, where they have a meaning.
+    fn validate_forces(&self, origin: &str) -> Result<(), CaseError> {
+        let f = &self.forces;
+        let err = |key: &str, value: String, expected: String| CaseError {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message: format!("value {value} is invalid: expected {expected}"),
+        };
+        let g = f.gravity_m_s2;
+        if !g.iter().all(|c| c.is_finite()) {
+            return Err(err(
+                "forces.gravity_m_s2",
+                format!("{g:?}"),
+                "three finite components in m/s^2 (all zeros: no gravity)".into(),
+            ));
+        }
+        let on: Vec<(&str, String)> = [
+            (f.gravity_on(), "forces.gravity_m_s2", format!("{g:?}")),
+            (f.brownian, "forces.brownian", "true".to_string()),
+        ]
+        .into_iter()
+        .filter(|(on, _, _)| *on)
+        .map(|(_, k, v)| (k, v))
+        .collect();
+        let Some((key, value)) = on.first().cloned() else {
+            return Ok(());
+        };
+        // Models without drag: a body force would accelerate a particle
+        // without bound, and a thermal force has no dissipation to balance.
+        let no_drag = if self.motion.model == MotionModel::Ballistic {
+            Some("motion.model = \"ballistic\" has no gas drag (constant velocities), so there is no settling velocity or fluctuation-dissipation balance")
+        } else if self.motion.model == MotionModel::Correlated && self.motion.tracer {
+            Some("motion.tracer = true makes particles follow the gas exactly (no inertia, no drag response), so they cannot settle or diffuse through it")
+        } else {
+            None
+        };
+        if let Some(why) = no_drag {
+            return Err(err(
+                key,
+                value,
+                format!("no {key} here: {why}; use motion.model = \"langevin\", \"correlated\" or \"still\""),
+            ));
+        }
+        if self.collision.detection == Detection::Stochastic {
+            if f.brownian {
+                return Err(err(
+                    "forces.brownian",
+                    "true".into(),
+                    "false with collision.detection = \"stochastic\": its P_12 is the kinetic (ballistic) kernel of \
+                     the relative velocity, while a micron particle's thermal motion is diffusive (its mean free \
+                     path, about 20 nm, is far below its radius), where the kinetic kernel overstates the Brownian \
+                     rate many times; use collision.detection = \"trajectory\""
+                        .into(),
+                ));
+            }
+            if self.collision.partner_correlation == PartnerCorrelation::Sommerfeld {
+                return Err(err(
+                    "forces.gravity_m_s2",
+                    format!("{g:?}"),
+                    "all zeros with collision.partner_correlation = \"sommerfeld\": its partner velocity \
+                     correlates fluctuations about a common mean, while settling gives each size a mean of its \
+                     own; use partner_correlation = \"none\" (the real partners)"
+                        .into(),
+                ));
+            }
         }
         Ok(())
     }

@@ -574,6 +574,37 @@ fn scaled_ci95(n: u64, per_event: f64) -> [f64; 2] {
     poisson_ci95(n).map(|v| v * per_event)
 }
 
+/// The forces of the run and how the initial sizes respond to them: every
+/// distinct initial diameter, or for a continuous population its 5th, 50th
+/// and 95th percentiles.
+fn forces_report(r: &RunResult) -> serde_json::Value {
+    let gas = &r.resolved.settings.gas;
+    let mut d = r.initial_diameters.clone();
+    d.sort_by(f64::total_cmp);
+    d.dedup();
+    let (sizes, which) = if d.len() <= 16 {
+        (d, "every distinct initial diameter")
+    } else {
+        let mut all = r.initial_diameters.clone();
+        all.sort_by(f64::total_cmp);
+        let at = |q: f64| all[((all.len() - 1) as f64 * q).round() as usize];
+        (
+            vec![at(0.05), at(0.5), at(0.95)],
+            "the 5th, 50th and 95th percentiles of the initial diameters",
+        )
+    };
+    let f = &r.case.forces;
+    json!({
+        "gravity_m_s2": f.gravity_m_s2,
+        "brownian": f.brownian,
+        "per_size": sizes.iter().map(|&d| crate::run::size_response(&r.case, gas, d)).collect::<Vec<_>>(),
+        "note": format!(
+            "per_size: {which}; settling_speed_m_s is the terminal speed under forces.gravity_m_s2 (0 without gravity), \
+             diffusivity_m2_s the Stokes-Einstein k T C_c / (3 pi mu d) whether or not forces.brownian is on"
+        ),
+    })
+}
+
 /// `summary.json`: the resolved inputs and every headline result, units in the names.
 pub fn summary(r: &RunResult) -> serde_json::Value {
     let sim = &r.sim;
@@ -600,6 +631,17 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
         // Only with collision.partner_correlation = "sommerfeld" (docs/model.md section 5).
         theory["kinetic_correlated_collisions"] = json!(k);
     }
+    let th = &r.resolved.theory;
+    for (key, v) in [
+        ("gravitational_collisions", th.gravitational_collisions),
+        ("brownian_collisions", th.brownian_collisions),
+        ("brownian_steady_collisions", th.brownian_steady_collisions),
+    ] {
+        if let Some(v) = v {
+            // Only with the force on (docs/model.md section 9).
+            theory[key] = json!(v);
+        }
+    }
     json!({
         "case": r.case,
         "gas": {
@@ -618,6 +660,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "model": r.case.motion.model,
             "field": r.resolved.field,
         },
+        "forces": forces_report(r),
         "counts": counts_with_intervals(c),
         "frequencies": {
             "f_c_per_m3_s": per_volume_time(c.collisions),
