@@ -723,7 +723,7 @@ fn celsius_warning(case: &Case) -> Option<String> {
 }
 
 /// Brownian motion within a step is carried on the smooth drag curve
-/// between its exact end points (docs/model.md section 9): a contact the
+/// between its exact end points (docs/model.md section 10): a contact the
 /// thermal wandering within a step would have made is missed, which
 /// matters once a step's diffusive displacement (6 D dt)^1/2 is a sizeable
 /// part of the smallest contact radius.

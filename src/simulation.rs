@@ -79,7 +79,7 @@ pub struct Settings {
     pub material: Material,
     pub agglomeration: bool,
     pub critical_diameter: CriticalDiameter,
-    /// Gravity and Brownian motion (docs/model.md section 9).
+    /// Gravity and Brownian motion (docs/model.md section 10).
     pub forces: Forces,
 }
 

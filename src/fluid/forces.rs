@@ -1,5 +1,5 @@
 //! What moves a particle beside the fluid velocity it sees: gravity and
-//! thermal (Brownian) forcing (docs/model.md section 9). Both enter the
+//! thermal (Brownian) forcing (docs/model.md section 10). Both enter the
 //! exact drag response of a step. With a body force g,
 //! dv/dt = (u_s - v)/tau + g is the drag response toward u_s + tau g, so
 //! gravity shifts what a particle relaxes toward by its settling velocity

@@ -1,6 +1,6 @@
 //! `still`: gas at rest in the box. Particles feel its drag only (and the
 //! forces of `forces`: settling, Brownian motion); it is the set-up of the
-//! textbook settling and Brownian coagulation kernels (docs/model.md section 9).
+//! textbook settling and Brownian coagulation kernels (docs/model.md section 10).
 
 use crate::fluid::{Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;

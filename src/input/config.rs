@@ -492,7 +492,7 @@ pub struct CollisionSpec {
     pub partner_correlation: PartnerCorrelation,
 }
 
-/// Forces beside the fluid's drag (docs/model.md section 9).
+/// Forces beside the fluid's drag (docs/model.md section 10).
 #[derive(Debug, Clone, Serialize, Deserialize, Default, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ForcesSpec {
@@ -1105,7 +1105,7 @@ impl Case {
                     "true".into(),
                     "false with collision.detection = \"stochastic\": its P_12 is the kinetic (ballistic) kernel of \
                      the relative velocity, while a micron particle's thermal motion is diffusive (its mean free \
-                     path, about 20 nm, is far below its radius), where the kinetic kernel overstates the Brownian \
+                     path, 30-60 nm, is far below its radius), where the kinetic kernel overstates the Brownian \
                      rate many times; use collision.detection = \"trajectory\""
                         .into(),
                 ));

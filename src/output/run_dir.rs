@@ -638,7 +638,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
         ("brownian_steady_collisions", th.brownian_steady_collisions),
     ] {
         if let Some(v) = v {
-            // Only with the force on (docs/model.md section 9).
+            // Only with the force on (docs/model.md section 10).
             theory[key] = json!(v);
         }
     }

@@ -1,4 +1,4 @@
-//! Brownian motion of a particle in a gas (docs/model.md section 9): its
+//! Brownian motion of a particle in a gas (docs/model.md section 10): its
 //! diffusivity, the exact law of its velocity and displacement over a step
 //! of the Langevin equation, and the coagulation kernel of absorbing pairs
 //! (Fuchs's transition-regime form and Smoluchowski's transient).

@@ -1,4 +1,4 @@
-//! Settling under gravity (docs/model.md section 9): the terminal velocity
+//! Settling under gravity (docs/model.md section 10): the terminal velocity
 //! of a particle with the model's drag law, and the geometric kernel of
 //! differential settling.
 
