@@ -32,6 +32,7 @@
 //! positions, so that the next step's pair search finds each cell's
 //! particles side by side in memory.
 
+pub mod cell_order;
 pub mod collision;
 pub mod events;
 pub mod fluid;
@@ -45,6 +46,7 @@ pub mod physics;
 pub mod progress;
 pub mod rng;
 pub mod run;
+pub mod settings;
 pub mod simulation;
 pub mod storage;
 pub mod study;

@@ -6,21 +6,20 @@
 //! contact queue, the stochastic cells); the outcome of a contact is applied
 //! to the state in `outcomes.rs`.
 
+use crate::cell_order::Sort;
 use crate::collision::cells::{CellGrid, CellIndex};
 use crate::collision::contact_queue::ContactQueue;
 use crate::collision::detection::{disc_normal, stochastic_probability};
 use crate::collision::encounters::Encounters;
-use crate::collision::outcome::{CriticalDiameter, Material};
-use crate::collision::pair_search::{cells_for_count, Motion, PairSearch};
+use crate::collision::pair_search::{Motion, PairSearch};
 use crate::collision::stochastic_cells::StochasticCells;
 use crate::fluid::forces::Forces;
 use crate::fluid::path::Path;
 use crate::fluid::{FluidModel, ParticleView};
 use crate::particles::{Particles, PermuteScratch};
-use crate::periodic::{PeriodicBox, Vec3};
+use crate::periodic::Vec3;
 use crate::physics::drag::relaxation_time;
-use crate::physics::gas::Gas;
-use crate::storage::{gather, permute_in_place, PASS_CHUNK};
+use crate::storage::PASS_CHUNK;
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
@@ -28,60 +27,7 @@ use serde::Serialize;
 use std::time::Instant;
 
 pub use crate::events::{CollisionEvent, Counts, Outcome};
-
-/// How pairs are found to collide (docs/model.md section 5).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DetectionMode {
-    /// Exact swept-sphere trajectory intersection.
-    Trajectory,
-    /// Sommerfeld/O'Rourke probability P_12 among real partners in a cell.
-    Stochastic {
-        cells_per_edge: usize,
-        partner: PartnerVelocity,
-    },
-    /// The paper's eq. (1): trajectory intersection and RN < P_c.
-    Paper,
-}
-
-/// The partner's velocity in the P_12 draw of `stochastic` detection
-/// (docs/correlated.md section 7). Only the draw sees it: an outcome uses the
-/// real velocities of both particles.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum PartnerVelocity {
-    /// The real partner's velocity.
-    Real,
-    /// Sommerfeld's correlated partner R v_i + (1 - R^2)^1/2 s_p xi with
-    /// R = exp(-0.55 St^0.4), St = tau_p / T_L (tau_p of particle i at zero
-    /// slip), xi a standard normal vector from the cell's stream.
-    Sommerfeld {
-        lagrangian_time_s: f64,
-        partner_rms_m_s: f64,
-    },
-}
-
-/// Sommerfeld's correlation R = exp(-0.55 St^0.4) of the partner's velocity
-/// with the particle's, St = tau_p / T_L.
-pub fn sommerfeld_correlation(stokes_lagrangian: f64) -> f64 {
-    (-0.55 * stokes_lagrangian.powf(0.4)).exp()
-}
-
-/// Everything a run needs, resolved and validated.
-#[derive(Debug, Clone)]
-pub struct Settings {
-    pub bx: PeriodicBox,
-    pub dt: f64,
-    pub seed: u64,
-    pub gas: Gas,
-    pub motion: FluidModel,
-    pub detection: DetectionMode,
-    /// `collision.ghost`: contacts are counted, once per encounter, and nothing happens.
-    pub ghost: bool,
-    pub material: Material,
-    pub agglomeration: bool,
-    pub critical_diameter: CriticalDiameter,
-    /// Gravity and Brownian motion (docs/model.md section 10).
-    pub forces: Forces,
-}
+pub use crate::settings::{sommerfeld_correlation, DetectionMode, PartnerVelocity, Settings};
 
 /// Wall time spent in each stage of the step so far, s (as rapier's
 /// counters). Describes the machine, not the result.
@@ -106,18 +52,6 @@ impl std::fmt::Display for SimulationError {
 }
 
 impl std::error::Error for SimulationError {}
-
-/// What a sort of storage into cell order moves.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Sort {
-    /// The particles (between steps).
-    Particles,
-    /// The particles, leaving out those absorbed in the step (its end).
-    DroppingAbsorbed,
-    /// The particles and the step's paths, relaxation times and extents
-    /// (before the pair search, when the grid changes).
-    MidStep,
-}
 
 /// Guard against inelastic collapse (endless contacts in one step).
 const MAX_EVENTS_PER_PARTICLE_STEP: usize = 50;
@@ -179,7 +113,7 @@ pub struct Simulation {
     /// Pairs that touched and have not separated since (trajectory modes).
     pub(crate) encounters: Encounters,
     stochastic: StochasticCells,
-    sort_scratch: PermuteScratch,
+    pub(crate) sort_scratch: PermuteScratch,
 }
 
 impl Simulation {
@@ -611,56 +545,6 @@ impl Simulation {
             None => self.sort_storage(self.grid.cells_per_edge(), sort),
         }
     }
-
-    /// Sorts storage into the cell order of the grid the first step will
-    /// most likely use, so that it starts with particles near in space near
-    /// in memory (placement leaves them in random order).
-    pub fn sort_into_cells(&mut self) {
-        self.sort_storage(cells_for_count(self.particles.len()), Sort::Particles);
-    }
-
-    /// Builds the grid of `n` cells an edge on the current positions and
-    /// stores the particles in its order (as `sort` says, leaving out the
-    /// absorbed ones, or also moving the step's paths, relaxation times and
-    /// extents); encounters follow their particles, and end for pairs now
-    /// apart.
-    fn sort_storage(&mut self, n: usize, sort: Sort) {
-        let alive = (sort == Sort::DroppingAbsorbed).then_some(&self.alive[..]);
-        self.grid
-            .build_alive(&self.particles.pos, alive, n, self.settings.bx.edge);
-        self.store_in_grid_order(sort);
-    }
-
-    /// As `sort_storage`, on the grid of `index` whose keys the end positions
-    /// wrote.
-    fn sort_storage_keyed(&mut self, index: CellIndex, sort: Sort) {
-        let alive = (sort == Sort::DroppingAbsorbed).then_some(&self.alive[..]);
-        self.grid.build_from_keys(alive, index);
-        self.store_in_grid_order(sort);
-    }
-
-    /// Stores the particles (and with `Sort::MidStep` the step's paths,
-    /// relaxation times and extents) in the order of the grid just built.
-    fn store_in_grid_order(&mut self, sort: Sort) {
-        let grid = &self.grid;
-        self.encounters.remap(|s| grid.new_slot(s));
-        let order = self.grid.order();
-        self.particles.permute(order, &mut self.sort_scratch);
-        if sort == Sort::MidStep {
-            let scratch = &mut self.sort_scratch.scalars;
-            gather(&mut self.tau, order, scratch);
-            gather(self.search.extents_mut(), order, scratch);
-            if !self.target.is_empty() {
-                permute_in_place(&mut self.target, order);
-            }
-            permute_in_place(&mut self.paths, order);
-        }
-        self.grid.adopt_order();
-        // Pairs in an encounter that are now apart may collide again.
-        let p = &self.particles;
-        self.encounters
-            .prune(&p.pos, &p.diameter, &self.settings.bx);
-    }
 }
 
 /// What the particles relax toward over the step: with forces beside the
@@ -670,53 +554,5 @@ pub(crate) fn toward<'a>(forces: &Forces, target: &'a [Vec3], us: &'a [Vec3]) ->
         target
     } else {
         us
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use crate::input::config::Case;
-    use crate::particles::Particles;
-    use crate::run::resolve;
-
-    /// The pair search reads each cell's particles as a contiguous run of
-    /// storage: after every step, storage must be in the cell order of the
-    /// grid the next step starts from, and that grid must hold the positions.
-    #[test]
-    fn storage_is_in_cell_order_after_every_step() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper/baseline.toml");
-        for detection in ["trajectory", "stochastic"] {
-            let o = [
-                "particles.count=8000".to_string(),
-                format!("collision.detection={detection}"),
-                "collision.hamaker_j=2e-18".to_string(),
-            ];
-            let case = Case::load(&path, &o).unwrap();
-            let settings = resolve(&case).unwrap().settings;
-            let p = Particles::place(8000, 5e-6, &settings.bx, 3).unwrap();
-            let mut sim = super::Simulation::new(settings, p);
-            sim.sort_into_cells();
-            for _ in 0..30 {
-                sim.advance().unwrap();
-                let g = &sim.grid;
-                assert!(g.cells_per_edge() > 0);
-                assert_eq!(g.order().len(), sim.particles.len());
-                assert!(g.order().iter().enumerate().all(|(k, &i)| i as usize == k));
-                let (n, h) = (g.cells_per_edge(), g.cell_edge());
-                let mut last = 0;
-                for (k, x) in sim.particles.pos.iter().enumerate() {
-                    let c = g.coords_of(k);
-                    for d in 0..3 {
-                        let cell = ((x[d] * (1.0 / h)) as usize).min(n - 1);
-                        assert_eq!(c[d], cell, "{detection}");
-                    }
-                    let flat = (c[0] * n + c[1]) * n + c[2];
-                    assert!(flat >= last, "{detection}: slot {k} out of cell order");
-                    last = flat;
-                }
-            }
-            assert!(sim.counts.agglomerations > 0, "{detection}");
-        }
     }
 }
