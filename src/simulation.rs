@@ -334,7 +334,10 @@ impl Simulation {
         let current = self.grid.cells_per_edge();
         // The step's paths wrote absolute extents.
         let absolute = self.search.needed_reach(&self.particles.diameter);
-        let mut relative = current > 0;
+        // Only where neighbours move alike can relative extents be smaller:
+        // under independent velocities the pass would be wasted (it was a
+        // quarter of a langevin step).
+        let mut relative = current > 0 && self.fluid.neighbours_move_alike();
         if relative {
             self.search.relative_extents(&self.paths, &self.grid, dt);
             if self.search.needed_reach(&self.particles.diameter) >= absolute {

@@ -132,6 +132,14 @@ impl FluidModel {
         }
     }
 
+    /// Whether near neighbours move alike (one field, or gas at rest with
+    /// the same settling), so that the pair search's extents relative to
+    /// the local motion can be smaller than the absolute ones; under
+    /// independent velocities (`langevin`, `ballistic`) they cannot.
+    pub fn neighbours_move_alike(&self) -> bool {
+        matches!(self, FluidModel::Correlated(_) | FluidModel::Still(_))
+    }
+
     /// Per-component std of independent particle velocities, m/s: what
     /// kinetic theory and the stochastic detection read (u' for the
     /// turbulence models).
