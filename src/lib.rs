@@ -19,6 +19,8 @@
 //! - [`input`]: the case file and the OpenFOAM export.
 //! - [`output`]: the run directory and ParaView files.
 //! - [`study`]: sweeps, growth stories, figures.
+//! - [`commands`]: the work of `run`, `turbulence` and `sweep` without their
+//!   printing, shared by `main.rs` and the Python package (`python/`).
 //! - `main.rs`: the command line, on top of everything.
 //!
 //! # A step
@@ -33,6 +35,7 @@
 //! particles side by side in memory.
 
 pub mod collision;
+pub mod commands;
 pub mod events;
 pub mod fluid;
 pub mod input;

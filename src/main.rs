@@ -2,6 +2,7 @@
 //! process exits with status 2 (as ripgrep's `main() -> ExitCode` does).
 
 use clap::{Parser, Subcommand};
+use sootpath::commands::{all_threads, checkpoint_path};
 use sootpath::input::config::Case;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -130,8 +131,6 @@ enum Command {
     },
 }
 
-const BASELINE: &str = include_str!("../cases/paper/baseline.toml");
-
 /// `--threads`: a whole number of at least 1 (clap would take `-1` for an option).
 fn threads_arg(s: &str) -> Result<usize, String> {
     match s.trim().parse::<i64>() {
@@ -228,11 +227,7 @@ fn main() -> ExitCode {
 }
 
 fn load(case: Option<&Path>, set: &[String]) -> Result<Case, String> {
-    match case {
-        Some(path) => Case::load(path, set),
-        None => Case::from_toml_str(BASELINE, "built-in cases/paper/baseline.toml", set),
-    }
-    .map_err(|e| e.to_string())
+    sootpath::commands::load_case(case, set)
 }
 
 fn run(
@@ -248,28 +243,20 @@ fn run(
         set.push(format!("run.seed={s}"));
     }
     let case = load(Some(case_path), &set)?;
-    // Refuse a bad output directory before spending the run on it.
-    sootpath::output::run_dir::check_target(out, force)?;
-    let threads = all_threads(threads)?;
     let interrupt = interrupt_flag();
-    let checkpoint = checkpoint_path(out);
-    let control = sootpath::run::RunControl {
+    let progress =
+        !quiet && (case.particles.count() as u64).saturating_mul(case.steps()) > 2_000_000;
+    let origin = case_path.display().to_string();
+    let result = sootpath::commands::run_case(
+        &case,
+        &origin,
+        out,
         threads,
-        progress: !quiet
-            && (case.particles.count() as u64).saturating_mul(case.steps()) > 2_000_000,
-        interrupt: Some(&interrupt),
-        checkpoint: case.checkpoint_every().map(|_| checkpoint.as_path()),
-    };
-    let result =
-        sootpath::run::run(&case, &control).map_err(|e| format!("{}: {e}", case_path.display()))?;
-    finish_run(out, &result, force, quiet, &checkpoint)
-}
-
-/// Where the checkpoints of a run into `out` go: `out.checkpoint.json`.
-fn checkpoint_path(out: &Path) -> PathBuf {
-    let mut name = out.file_name().unwrap_or_default().to_os_string();
-    name.push(".checkpoint.json");
-    out.with_file_name(name)
+        force,
+        progress,
+        Some(&interrupt),
+    )?;
+    finish_run(out, &result, force, quiet, &checkpoint_path(out))
 }
 
 /// `sootpath run --resume DIR`: the run continues from DIR.checkpoint.json.
@@ -312,16 +299,7 @@ fn finish_run(
     for w in &result.resolved.warnings {
         eprintln!("warning: {w}");
     }
-    sootpath::output::run_dir::write_run(out, result, force)?;
-    // The results are whole: the checkpoint has served.
-    if checkpoint.exists() {
-        std::fs::remove_file(checkpoint).map_err(|e| {
-            format!(
-                "{}: cannot remove the checkpoint: {e}",
-                checkpoint.display()
-            )
-        })?;
-    }
+    sootpath::commands::finish_run(out, result, force, checkpoint)?;
     if !quiet {
         let s = sootpath::output::run_dir::summary(result);
         let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
@@ -374,14 +352,6 @@ fn interrupt_flag() -> Arc<AtomicBool> {
         }
     });
     interrupt
-}
-
-fn all_threads(threads: Option<usize>) -> Result<usize, String> {
-    let t = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if t == 0 {
-        return Err("--threads must be at least 1".into());
-    }
-    Ok(t)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -442,64 +412,23 @@ fn sweep_command(
             };
         }
     }
-    let rows = sweep::collect(&sw, out)?;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    sweep::write_tables(&sw, &rows, out)?;
-    // Points too imprecise to read, as a run's warnings are shown (also
-    // in stats.csv's `warning` column).
-    for p in sweep::point_stats(&sw, &rows) {
-        if let Some(w) = &p.warning {
-            eprintln!("warning: point {}: {w}", p.point);
-        }
+    let tables = sootpath::commands::write_sweep_tables(&sw, out)?;
+    // Points too imprecise to read, as a run's warnings are shown.
+    for w in &tables.warnings {
+        eprintln!("warning: {w}");
     }
-    let figures = sootpath::study::plot::draw_figures(&sw, &rows, out)?;
-    let ok = rows
-        .iter()
-        .filter(|r| r.status == sweep::Status::Ok)
-        .count();
-    let failed: Vec<_> = rows
-        .iter()
-        .filter(|r| matches!(r.status, sweep::Status::Failed(_)))
-        .collect();
-    let changed: Vec<String> = rows
-        .iter()
-        .filter(|r| matches!(r.status, sweep::Status::Changed(_)))
-        .map(|r| sw.cases[r.case].name.clone())
-        .collect();
-    let pending = rows.len() - ok - failed.len() - changed.len();
-    if !quiet || !failed.is_empty() {
+    let (ok, failed, pending, changed) = tables.tally();
+    if !quiet || failed > 0 {
         eprintln!(
-            "{ok} of {} cases finished, {} failed, {pending} pending, {} run with other inputs; \
+            "{ok} of {} cases finished, {failed} failed, {pending} pending, {changed} run with other inputs; \
              tables in {}, {} figure files in {}",
-            rows.len(),
-            failed.len(),
-            changed.len(),
+            tables.rows.len(),
             out.join("results.csv").display(),
-            figures.len(),
+            tables.figures.len(),
             out.join("figures").display()
         );
     }
-    if !changed.is_empty() {
-        return Err(format!(
-            "{} finished case(s) were run with other inputs than the sweep gives now ({}): they are \
-             marked `changed` in results.csv; rerun the sweep with --force to rerun them",
-            changed.len(),
-            changed.join(", ")
-        ));
-    }
-    if !failed.is_empty() || !failed_now.is_empty() {
-        let names: Vec<&str> = failed
-            .iter()
-            .map(|r| sw.cases[r.case].name.as_str())
-            .collect();
-        return Err(format!(
-            "{} case(s) failed ({}); their errors are in results.csv and runs/<name>.error; \
-             rerunning the sweep retries them",
-            names.len(),
-            names.join(", ")
-        ));
-    }
-    Ok(())
+    tables.verdict(&sw, &failed_now)
 }
 
 fn story_command(
@@ -559,10 +488,7 @@ fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), Str
     let r = sootpath::run::resolve(&case_data).map_err(|e| format!("{origin}: {e}"))?;
     let (g, t, s) = (&r.settings.gas, &r.turbulence, &r.stokes);
     if json {
-        let v = serde_json::json!({
-            "gas": g, "turbulence": t, "stokes": s, "theory": r.theory,
-            "field": r.field, "notes": r.notes, "warnings": r.warnings,
-        });
+        let v = sootpath::commands::turbulence_json(&r);
         say!(
             "{}",
             serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
