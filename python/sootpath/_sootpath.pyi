@@ -5,7 +5,6 @@ from typing import Any, List, Optional, Sequence, Tuple
 import numpy as np
 
 VERSION: str
-BASELINE: str
 
 class SootpathError(Exception): ...
 

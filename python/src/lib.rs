@@ -327,7 +327,6 @@ fn read_table<'py>(
 fn _sootpath(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SootpathError", m.py().get_type::<SootpathError>())?;
     m.add("VERSION", sootpath::VERSION)?;
-    m.add("BASELINE", commands::BASELINE)?;
     m.add_function(wrap_pyfunction!(to_toml_text, m)?)?;
     m.add_function(wrap_pyfunction!(set_args, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
