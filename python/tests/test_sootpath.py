@@ -27,9 +27,10 @@ BASELINE = REPO / "cases" / "paper" / "baseline.toml"
 SMALL = {"particles.count": 2000, "run.end_time_s": 2e-3}
 SMALL_ARGS = ["--set", "particles.count=2000", "--set", "run.end_time_s=2e-3"]
 TABLES = ["particles", "events", "timeseries", "size_distribution", "lineage"]
-# summary.json keys that differ between two runs of the same case: timings
-# and the command line.
-RUN_KEYS_THAT_VARY = {"wall_time_s", "stage_wall_time_s", "command_line"}
+# summary.json keys of `run` that differ between two runs of the same case:
+# timings, the command line, and the commit each program was built from
+# (the wheel and the binary may be built at different commits).
+RUN_KEYS_THAT_VARY = {"wall_time_s", "stage_wall_time_s", "command_line", "commit"}
 
 
 def cli(*args, check=True):
@@ -103,7 +104,10 @@ def test_run_gives_the_files_of_the_cli(cli_run, tmp_path):
 
 
 def test_dict_case_is_the_file_case(cli_run):
-    tomllib = pytest.importorskip("tomllib")
+    try:
+        import tomllib
+    except ImportError:  # Python before 3.11; tests/python_package.rs installs tomli there
+        import tomli as tomllib
     case = tomllib.loads(BASELINE.read_text())
     r = sootpath.run(case, set=SMALL, threads=2, seed=7)
     cli_summary = json.loads((cli_run / "summary.json").read_text())
@@ -232,7 +236,8 @@ def test_sweep_error_names_the_key(tmp_path):
 
 
 def test_ctrl_c_stops_a_long_run(tmp_path):
-    # Minutes of work if not stopped; SIGINT from a thread, as a Ctrl-C.
+    # Minutes of work if not stopped; SIGINT from a thread, as a Ctrl-C. The
+    # timer's thread runs only because the run lets the GIL go.
     long = {"particles.count": 20000, "run.end_time_s": 10.0}
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     started = time.monotonic()
