@@ -90,16 +90,16 @@ pub fn turbulence_json(r: &Resolved) -> serde_json::Value {
     })
 }
 
-/// A sweep's tables and figures, written from its run directories.
+/// A sweep's tables, written from its run directories.
 pub struct SweepTables {
     pub rows: Vec<Row>,
-    pub figures: Vec<PathBuf>,
     /// Points too imprecise to read (as in stats.csv's `warning` column).
     pub warnings: Vec<String>,
 }
 
 /// Collects the finished run directories of `sw` under `out` into
-/// results.csv, stats.csv and the sweep's figures.
+/// results.csv and stats.csv (the figures, drawn from `rows`, come after
+/// the warnings are shown).
 pub fn write_sweep_tables(sw: &Sweep, out: &Path) -> Result<SweepTables, String> {
     let rows = sweep::collect(sw, out)?;
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
@@ -108,12 +108,7 @@ pub fn write_sweep_tables(sw: &Sweep, out: &Path) -> Result<SweepTables, String>
         .into_iter()
         .filter_map(|p| p.warning.map(|w| format!("point {}: {w}", p.point)))
         .collect();
-    let figures = crate::study::plot::draw_figures(sw, &rows, out)?;
-    Ok(SweepTables {
-        rows,
-        figures,
-        warnings,
-    })
+    Ok(SweepTables { rows, warnings })
 }
 
 impl SweepTables {

@@ -417,6 +417,7 @@ fn sweep_command(
     for w in &tables.warnings {
         eprintln!("warning: {w}");
     }
+    let figures = sootpath::study::plot::draw_figures(&sw, &tables.rows, out)?;
     let (ok, failed, pending, changed) = tables.tally();
     if !quiet || failed > 0 {
         eprintln!(
@@ -424,7 +425,7 @@ fn sweep_command(
              tables in {}, {} figure files in {}",
             tables.rows.len(),
             out.join("results.csv").display(),
-            tables.figures.len(),
+            figures.len(),
             out.join("figures").display()
         );
     }

@@ -242,6 +242,7 @@ fn sweep(
             ));
         }
         let tables = commands::write_sweep_tables(&sw, &out)?;
+        sootpath::study::plot::draw_figures(&sw, &tables.rows, &out)?;
         tables.verdict(&sw, &o.failed)?;
         Ok(tables.warnings)
     })
