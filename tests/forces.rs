@@ -1,4 +1,4 @@
-//! Gravity and Brownian motion (docs/model.md section 9): the terminal
+//! Gravity and Brownian motion (docs/model.md section 10): the terminal
 //! settling velocity and the approach to it, the Brownian velocity variance
 //! and mean square displacement at short and long times, the theory counts,
 //! and the refusals where a force has no meaning.
