@@ -248,7 +248,9 @@ fn run(
         set.push(format!("run.seed={s}"));
     }
     let case = load(Some(case_path), &set)?;
-    // Refuse a bad output directory before spending the run on it.
+    // Claim the output directory, then refuse a bad one, before spending the
+    // run on it; the claim is held until the results are in place.
+    let _claim = sootpath::output::run_dir::lock_output(out)?;
     sootpath::output::run_dir::check_target(out, force)?;
     let threads = all_threads(threads)?;
     let interrupt = interrupt_flag();
@@ -282,6 +284,7 @@ fn resume_run(dir: &Path, threads: Option<usize>, force: bool, quiet: bool) -> R
             checkpoint.display()
         ));
     }
+    let _claim = sootpath::output::run_dir::lock_output(dir)?;
     sootpath::output::run_dir::check_target(dir, force)?;
     let threads = all_threads(threads)?;
     let saved = sootpath::run::Checkpoint::read(&checkpoint).map_err(|e| e.to_string())?;

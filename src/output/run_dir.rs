@@ -75,16 +75,135 @@ pub fn check_target(dir: &Path, force: bool) -> Result<(), String> {
         })
 }
 
+/// What became of a finished run's results at the moment they were to be
+/// moved into place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Published {
+    /// The run directory now holds them.
+    Written,
+    /// The directory had been filled by another writer meanwhile and was
+    /// kept as it is (the caller chose not to replace it); these results
+    /// were discarded.
+    Kept,
+}
+
+/// An exclusive claim on an output directory, held by one `sootpath run`
+/// from before its simulation starts until its results are in place, so a
+/// second run into the same directory is refused at once instead of
+/// computing for nothing and racing the first one's files. It is an
+/// advisory lock (flock) on a small file beside the directory, removed
+/// when released; a killed holder's lock is released by the system.
+pub struct OutputLock {
+    /// None where the file system has no locks (then the atomic move into
+    /// place still keeps the first writer's results whole).
+    held: Option<(fs::File, PathBuf)>,
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        // Removed while still locked: a process that opened it meanwhile
+        // finds on locking that the name now means another file, and retries.
+        if let Some((_, path)) = &self.held {
+            let _ = fs::remove_file(path);
+        }
+    }
+}
+
+/// The lock file of output directory `dir`: `.sootpath-<hash of its name>.lock`
+/// beside it (a hash, so a name of 255 bytes still has one).
+fn lock_path(dir: &Path) -> PathBuf {
+    use std::os::unix::ffi::OsStrExt;
+    let name = dir.file_name().unwrap_or_default().as_bytes();
+    let h = name.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    });
+    parent_of(dir).join(format!("{TEMP_PREFIX}{h:016x}.lock"))
+}
+
+/// Claims output directory `dir` for this process, or refuses, naming the
+/// process that holds it.
+pub fn lock_output(dir: &Path) -> Result<OutputLock, String> {
+    use std::os::unix::fs::MetadataExt;
+    let path = lock_path(dir);
+    let parent = parent_of(dir);
+    fs::create_dir_all(&parent).map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+    loop {
+        let mut file = fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&path)
+            .map_err(|e| format!("cannot create the lock file {}: {e}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                let holder = fs::read_to_string(&path).unwrap_or_default();
+                let holder = holder.trim();
+                return Err(format!(
+                    "output directory {} is being written by another sootpath process{}:                      wait for it to finish, or choose another --out (lock file {})",
+                    dir.display(),
+                    if holder.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({holder})")
+                    },
+                    path.display()
+                ));
+            }
+            Err(fs::TryLockError::Error(_)) => return Ok(OutputLock { held: None }),
+        }
+        let same = match (file.metadata(), fs::metadata(&path)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        };
+        if !same {
+            continue;
+        }
+        let host = fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+        let _ = file
+            .set_len(0)
+            .and_then(|_| writeln!(file, "pid {} on {}", std::process::id(), host.trim()));
+        return Ok(OutputLock {
+            held: Some((file, path)),
+        });
+    }
+}
+
 /// Writes every output of `r` into `dir` atomically: into a temporary
 /// directory beside it, then swapped into place by rename, so `dir` holds
 /// either its old contents or all of the new ones, never a mix, whenever the
 /// process dies (with `force`, the old contents are deleted only after the
 /// swap). Temporary directories left by dead processes are removed first.
+/// A directory that another process filled while this run ran is kept
+/// unless `force`, and refused by name.
 pub fn write_run(dir: &Path, r: &RunResult, force: bool) -> Result<(), String> {
     check_target(dir, force)?;
+    match publish_run(dir, r, &|_| force)? {
+        Published::Written => Ok(()),
+        Published::Kept => Err(format!(
+            "output directory {} was filled by another process while this run ran: its contents \
+             are kept and this run's results were not written; choose another --out, or pass \
+             --force to replace it",
+            dir.display()
+        )),
+    }
+}
+
+/// Writes every output of `r` into a temporary directory beside `dir` and
+/// moves it into place in one step: a rename where `dir` is absent or empty
+/// (the first of several writers to get there wins: a rename never replaces
+/// a non-empty directory), otherwise, if `replace(dir)` says so, an exchange
+/// with the existing directory (see `swap_into_place`). Unchecked: callers
+/// check the target first ([`check_target`]).
+pub fn publish_run(
+    dir: &Path,
+    r: &RunResult,
+    replace: &dyn Fn(&Path) -> bool,
+) -> Result<Published, String> {
     let parent = parent_of(dir);
     fs::create_dir_all(&parent).map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
-    remove_stale_temps(&parent);
+    recover_temps(&parent);
     let tmp = parent.join(temp_name("tmp"));
     fs::create_dir(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     // The files are formatted on as many threads as the run used (its
@@ -100,8 +219,8 @@ pub fn write_run(dir: &Path, r: &RunResult, force: bool) -> Result<(), String> {
             )
         })
         .and_then(|pool| pool.install(|| write_all(&tmp, r)))
-        .and_then(|_| swap_into_place(&tmp, dir, &parent));
-    if written.is_err() {
+        .and_then(|_| swap_into_place(&tmp, dir, replace));
+    if !matches!(written, Ok(Published::Written)) {
         let _ = fs::remove_dir_all(&tmp);
     }
     written
@@ -115,30 +234,67 @@ fn parent_of(dir: &Path) -> PathBuf {
 }
 
 /// Moves the complete `tmp` to `dir`. An absent or empty `dir` is replaced
-/// by one rename. A full one is exchanged with `tmp` in one step where the
-/// system can (Linux renameat2), and `tmp`, now holding the old contents, is
-/// deleted; elsewhere the old one is first renamed aside (a kill between the
-/// two renames leaves both complete directories, the old one under a
-/// temporary name, and the target missing).
-fn swap_into_place(tmp: &Path, dir: &Path, parent: &Path) -> Result<(), String> {
+/// by one rename. A full one is kept unless `replace(dir)`; if replaced, it
+/// is exchanged with `tmp` in one step where the file system can (Linux
+/// renameat2; not NFS or Lustre), and `tmp`, now holding the old contents,
+/// is renamed `.old` and deleted (so a process killed while deleting leaves
+/// the new results in place and a part of the old ones under a name that
+/// says so). Elsewhere the old one is first renamed aside: between the two
+/// renames the name is absent, and a process killed there leaves the new
+/// results complete under their temporary name, with a note of where they
+/// belong, which the next write beside them moves into place
+/// ([`recover_temps`]).
+fn swap_into_place(
+    tmp: &Path,
+    dir: &Path,
+    replace: &dyn Fn(&Path) -> bool,
+) -> Result<Published, String> {
     let moved = |e: std::io::Error| format!("cannot move results into {}: {e}", dir.display());
     match fs::rename(tmp, dir) {
-        Ok(()) => return Ok(()),
+        Ok(()) => return Ok(Published::Written),
         Err(e) if !dir.is_dir() => return Err(moved(e)),
         Err(_) => {}
     }
+    if !replace(dir) {
+        return Ok(Published::Kept);
+    }
     if exchange(tmp, dir).is_ok() {
-        let _ = fs::remove_dir_all(tmp);
-        return Ok(());
+        let old = parent_of(dir).join(temp_name("old"));
+        let doomed = if fs::rename(tmp, &old).is_ok() {
+            &old
+        } else {
+            tmp
+        };
+        let _ = fs::remove_dir_all(doomed);
+        return Ok(Published::Written);
     }
-    let old = parent.join(temp_name("old"));
-    fs::rename(dir, &old).map_err(|e| format!("cannot replace {}: {e}", dir.display()))?;
-    if let Err(e) = fs::rename(tmp, dir) {
-        let _ = fs::rename(&old, dir);
-        return Err(moved(e));
-    }
+    replace_by_two_renames(tmp, dir)?;
+    Ok(Published::Written)
+}
+
+/// Replaces the full `dir` by `tmp` where the two cannot be exchanged: a
+/// note beside `tmp` (its name with `.replaces` for `.tmp`) records the
+/// target's name, the old directory is renamed aside, `tmp` renamed into
+/// place, then the note and the old directory deleted. A failed second
+/// rename puts the old one back.
+fn replace_by_two_renames(tmp: &Path, dir: &Path) -> Result<(), String> {
+    use std::os::unix::ffi::OsStrExt;
+    let note = tmp.with_extension("replaces");
+    let name = dir.file_name().unwrap_or_default();
+    fs::write(&note, name.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", note.display()))?;
+    let old = parent_of(dir).join(temp_name("old"));
+    let result = fs::rename(dir, &old)
+        .map_err(|e| format!("cannot replace {}: {e}", dir.display()))
+        .and_then(|_| {
+            fs::rename(tmp, dir).map_err(|e| {
+                let _ = fs::rename(&old, dir);
+                format!("cannot move results into {}: {e}", dir.display())
+            })
+        });
+    let _ = fs::remove_file(&note);
     let _ = fs::remove_dir_all(&old);
-    Ok(())
+    result
 }
 
 /// Swaps two paths atomically (Linux `renameat2(RENAME_EXCHANGE)`).
@@ -180,13 +336,29 @@ const TEMP_PREFIX: &str = ".sootpath-";
 
 /// A temporary name unique to this host, process and call.
 fn temp_name(kind: &str) -> String {
+    format!("{TEMP_PREFIX}{}.{kind}", unique_tag())
+}
+
+/// `<host>-<pid>-<n>`: unique to this host, process and call, for the
+/// temporary files of writers that share a directory (job-array tasks on
+/// several hosts have the same process ids).
+pub(crate) fn unique_tag() -> String {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    format!(
-        "{TEMP_PREFIX}{}-{}-{n}.{kind}",
-        host_tag(),
-        std::process::id()
-    )
+    format!("{}-{}-{n}", host_tag(), std::process::id())
+}
+
+/// Writes `bytes` to `path` as a whole or not at all: into a hidden file
+/// beside it, then renamed over it, so a reader never sees it half written.
+pub(crate) fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", unique_tag()));
+    fs::write(&tmp, bytes)
+        .and_then(|_| fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = fs::remove_file(&tmp);
+            format!("cannot write {}: {e}", path.display())
+        })
 }
 
 /// Eight hex digits of the host name, so that a process on another host
@@ -202,10 +374,14 @@ fn host_tag() -> String {
     format!("{h:08x}")
 }
 
-/// Removes temporary directories in `parent` left by dead processes of this
-/// host (killed during a write). Where liveness cannot be told (no /proc),
-/// nothing is removed.
-fn remove_stale_temps(parent: &Path) {
+/// Cleans up after writers of this host that died in `parent` (killed
+/// during a write): a replacement cut between its two renames (its
+/// `.replaces` note names a target that is absent) is completed by moving
+/// its new, complete directory into place; every other temporary directory
+/// or note of a dead process is removed. Where liveness cannot be told (no
+/// /proc), nothing is touched.
+fn recover_temps(parent: &Path) {
+    use std::os::unix::ffi::OsStrExt;
     if !Path::new("/proc/self").exists() {
         return;
     }
@@ -213,16 +389,36 @@ fn remove_stale_temps(parent: &Path) {
         return;
     };
     let mine = format!("{TEMP_PREFIX}{}-", host_tag());
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&mine)) else {
-            continue;
-        };
-        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
-            continue;
-        };
-        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
-            let _ = fs::remove_dir_all(entry.path());
+    let mut dead: Vec<PathBuf> = entries
+        .flatten()
+        .filter(|entry| {
+            let name = entry.file_name();
+            let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&mine)) else {
+                return false;
+            };
+            rest.split('-')
+                .next()
+                .and_then(|p| p.parse::<u32>().ok())
+                .is_some_and(|pid| {
+                    pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists()
+                })
+        })
+        .map(|entry| entry.path())
+        .collect();
+    // Notes first: they may move a temporary directory into place.
+    dead.sort_by_key(|p| p.extension().is_none_or(|x| x != "replaces"));
+    for path in dead {
+        if path.extension().is_some_and(|x| x == "replaces") {
+            let tmp = path.with_extension("tmp");
+            if let Ok(name) = fs::read(&path) {
+                let target = parent.join(std::ffi::OsStr::from_bytes(&name));
+                if !name.is_empty() && !name.contains(&b'/') && !target.exists() && tmp.is_dir() {
+                    let _ = fs::rename(&tmp, &target);
+                }
+            }
+            let _ = fs::remove_file(&path);
+        } else if path.is_dir() {
+            let _ = fs::remove_dir_all(&path);
         }
     }
 }

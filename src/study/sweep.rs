@@ -877,13 +877,7 @@ pub fn write_manifest(sweep: &Sweep, out: &Path, extra_set: &[String]) -> Result
     if fs::read_to_string(&path).is_ok_and(|old| old == text) {
         return Ok(());
     }
-    let tmp = out.join(format!(".{MANIFEST}.tmp-{}", std::process::id()));
-    fs::write(&tmp, text)
-        .and_then(|_| fs::rename(&tmp, &path))
-        .map_err(|e| {
-            let _ = fs::remove_file(&tmp);
-            format!("cannot write {}: {e}", path.display())
-        })
+    crate::output::run_dir::write_file_atomically(&path, text.as_bytes())
 }
 
 /// How a finished case's recorded inputs differ from what the sweep resolves
@@ -1090,9 +1084,19 @@ fn run_cases(
             progress: false,
             interrupt: control.interrupt,
         };
+        // Two tasks may run the same case at once (a job array's requeued
+        // task while the first still runs): the first to finish writes the
+        // case's directory and the other keeps it, unless it is not a
+        // finished run of these inputs.
+        let replace = |dir: &Path| {
+            !dir.join("summary.json").is_file() || !matches!(changed_inputs(c, out), Ok(None))
+        };
+        let mut kept = false;
         let result = run(&c.case, &rc).map_err(|e| e.to_string()).and_then(|r| {
-            crate::output::run_dir::write_run(&Sweep::run_dir(out, c), &r, true)
-                .map(|_| r.wall_time_s)
+            crate::output::run_dir::publish_run(&Sweep::run_dir(out, c), &r, &replace).map(|p| {
+                kept = p == crate::output::run_dir::Published::Kept;
+                r.wall_time_s
+            })
         });
         if result.is_err() && stopped() {
             results
@@ -1107,12 +1111,20 @@ fn run_cases(
                 let _ = fs::remove_file(&err_file);
             }
             Err(e) => {
-                let _ = fs::write(&err_file, format!("{e}\n"));
+                let _ = crate::output::run_dir::write_file_atomically(
+                    &err_file,
+                    format!("{e}\n").as_bytes(),
+                );
             }
         }
         let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
         if !control.quiet {
             bar.suspend(|| match &result {
+                Ok(_) if kept => eprintln!(
+                    "[{n}/{}] {}: ok, finished first by another process: its results are kept",
+                    todo.len(),
+                    c.name
+                ),
                 Ok(t) => eprintln!("[{n}/{}] {}: ok, {t:.2} s", todo.len(), c.name),
                 Err(e) => eprintln!("[{n}/{}] {}: FAILED: {e}", todo.len(), c.name),
             });
@@ -1655,7 +1667,9 @@ fn num_cell(v: f64) -> String {
 pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), String> {
     let path = out.join("results.csv");
     let e = csv_err(&path);
-    let mut w = csv::Writer::from_path(&path).map_err(&e)?;
+    // Each table is formatted whole, then moved into place: a reader (or a
+    // second collecting job) never sees half of one.
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header: Vec<String> = ["index", "name", "point", "replicate", "seed"]
         .map(String::from)
         .to_vec();
@@ -1683,12 +1697,11 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
         rec.extend(r.metrics.iter().map(|&v| num_cell(v)));
         w.write_record(&rec).map_err(&e)?;
     }
-    w.flush()
-        .map_err(|x| format!("cannot write {}: {x}", path.display()))?;
+    write_table(&path, w)?;
 
     let path = out.join("stats.csv");
     let e = csv_err(&path);
-    let mut w = csv::Writer::from_path(&path).map_err(&e)?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header: Vec<String> = vec!["point".into()];
     header.extend(sweep.keys.iter().cloned());
     header.extend(["runs_ok", "runs_failed", "runs_pending", "laminar"].map(String::from));
@@ -1728,6 +1741,12 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
         rec.push(p.warning.clone().unwrap_or_default());
         w.write_record(&rec).map_err(&e)?;
     }
-    w.flush()
-        .map_err(|x| format!("cannot write {}: {x}", path.display()))
+    write_table(&path, w)
+}
+
+fn write_table(path: &Path, w: csv::Writer<Vec<u8>>) -> Result<(), String> {
+    let bytes = w
+        .into_inner()
+        .map_err(|x| format!("cannot write {}: {x}", path.display()))?;
+    crate::output::run_dir::write_file_atomically(path, &bytes)
 }
