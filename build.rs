@@ -7,6 +7,7 @@
 //!   such in the `cargo test` summary) instead of passing without running.
 //!   Under `CI=true` it is never set: the test then runs and fails loudly when
 //!   OpenFOAM is missing.
+//! - the `slurm_missing` cfg: the same for the Slurm test and `sbatch`.
 
 use std::path::Path;
 use std::process::Command;
@@ -67,13 +68,22 @@ fn main() {
     watch_git();
 
     println!("cargo:rustc-check-cfg=cfg(openfoam_missing)");
+    println!("cargo:rustc-check-cfg=cfg(slurm_missing)");
     println!("cargo:rerun-if-env-changed=PATH");
     println!("cargo:rerun-if-env-changed=CI");
     let ci = std::env::var("CI").as_deref() == Ok("true");
-    if !ci && !on_path("simpleFoam") {
+    // The Slurm test (tests/slurm.rs) likewise, on Slurm's sbatch.
+    let openfoam_missing = !ci && !on_path("simpleFoam");
+    let slurm_missing = !ci && !on_path("sbatch");
+    if slurm_missing {
+        println!("cargo:rustc-cfg=slurm_missing");
+    }
+    if openfoam_missing {
         println!("cargo:rustc-cfg=openfoam_missing");
-        // Installing OpenFOAM later (e.g. apt-get) changes a PATH directory
-        // without changing PATH: look again then.
+    }
+    if openfoam_missing || slurm_missing {
+        // Installing OpenFOAM or Slurm later (e.g. apt-get) changes a PATH
+        // directory without changing PATH: look again then.
         if let Some(paths) = std::env::var_os("PATH") {
             let mut seen = std::collections::HashSet::new();
             for d in std::env::split_paths(&paths).filter(|d| d.is_dir()) {

@@ -73,11 +73,35 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Threads in all, shared out between concurrent cases (default: all cores).
-        #[arg(long, value_parser = threads_arg, allow_hyphen_values = true)]
+        #[arg(long, value_parser = threads_arg, allow_hyphen_values = true, conflicts_with = "slurm")]
         threads: Option<usize>,
         /// Print every case's index, name and overrides, and run nothing.
         #[arg(long)]
         list: bool,
+        /// Run the sweep as a Slurm job array: write DIR/slurm/array.sh (one task per
+        /// unfinished case) and DIR/slurm/collect.sh (after every task has ended), submit
+        /// them with sbatch and print the job ids. Again later: submits only the cases
+        /// still missing (docs/cluster.md).
+        #[arg(long, conflicts_with_all = ["list", "index", "collect"])]
+        slurm: bool,
+        /// With --slurm: the partition of the jobs.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// With --slurm: the time limit of each task, e.g. 30 (minutes) or 2:00:00.
+        #[arg(long, requires = "slurm")]
+        time: Option<String>,
+        /// With --slurm: the memory of each task, e.g. 2G.
+        #[arg(long, requires = "slurm")]
+        mem: Option<String>,
+        /// With --slurm: CPUs of each task, and its threads.
+        #[arg(long, requires = "slurm", default_value_t = 1, value_parser = threads_arg, allow_hyphen_values = true)]
+        cpus_per_task: usize,
+        /// With --slurm: at most N tasks at once (the array's %N).
+        #[arg(long, value_name = "N", requires = "slurm")]
+        throttle: Option<usize>,
+        /// With --slurm: write the batch scripts and print how to submit them; submit nothing.
+        #[arg(long, requires = "slurm")]
+        dry_run: bool,
         /// Run only case I (e.g. a Slurm job-array task: --index $SLURM_ARRAY_TASK_ID);
         /// the tables are left to a later --collect.
         #[arg(long, value_name = "I", conflicts_with = "collect")]
@@ -194,6 +218,35 @@ fn main() -> ExitCode {
         Command::Sweep {
             sweep,
             out,
+            slurm,
+            partition,
+            time,
+            mem,
+            cpus_per_task,
+            throttle,
+            dry_run,
+            set,
+            replicates,
+            force,
+            ..
+        } if slurm => slurm_command(
+            &sweep,
+            &out,
+            &sootpath::study::slurm::SlurmOptions {
+                partition,
+                time,
+                mem,
+                cpus_per_task,
+                throttle,
+                dry_run,
+            },
+            set,
+            replicates,
+            force,
+        ),
+        Command::Sweep {
+            sweep,
+            out,
             threads,
             list,
             index,
@@ -202,6 +255,7 @@ fn main() -> ExitCode {
             replicates,
             quiet,
             force,
+            ..
         } => sweep_command(
             &sweep, &out, threads, list, index, collect, &set, replicates, quiet, force,
         ),
@@ -470,6 +524,27 @@ fn sweep_command(
         .map(|r| sw.cases[r.case].name.clone())
         .collect();
     let pending = rows.len() - ok - failed.len() - changed.len();
+    if collect && ok < rows.len() {
+        // The collecting job of a job array says what the array left undone.
+        let missing: Vec<String> = rows
+            .iter()
+            .filter(|r| r.status != sweep::Status::Ok)
+            .map(|r| {
+                format!(
+                    "{} ({}, {})",
+                    r.case,
+                    sw.cases[r.case].name,
+                    r.status.name()
+                )
+            })
+            .collect();
+        eprintln!(
+            "missing cases: {}; `sootpath sweep {} --out {} --slurm` submits only those",
+            missing.join(", "),
+            path.display(),
+            out.display()
+        );
+    }
     if !quiet || !failed.is_empty() {
         eprintln!(
             "{ok} of {} cases finished, {} failed, {pending} pending, {} run with other inputs; \
@@ -501,6 +576,72 @@ fn sweep_command(
             names.len(),
             names.join(", ")
         ));
+    }
+    Ok(())
+}
+
+fn slurm_command(
+    path: &Path,
+    out: &Path,
+    opts: &sootpath::study::slurm::SlurmOptions,
+    set: Vec<String>,
+    replicates: Option<u32>,
+    force: bool,
+) -> Result<(), String> {
+    use sootpath::study::slurm;
+    let sw = sootpath::study::sweep::Sweep::load_with(path, &set, replicates)?;
+    let exe = std::env::current_exe()
+        .map_err(|e| format!("cannot tell where this sootpath binary is: {e}"))?;
+    let args = slurm::SweepArgs {
+        exe,
+        set,
+        replicates,
+        force,
+    };
+    let s = slurm::submit(&sw, out, opts, &args)?;
+    let n = sw.cases.len();
+    if !s.in_flight.is_empty() {
+        say!(
+            "{} case(s) are still queued or running in an earlier array of {} (indices {}): not submitted again",
+            s.in_flight.len(),
+            out.display(),
+            slurm::array_spec(&s.in_flight, None)
+        );
+    }
+    if s.indices.is_empty() {
+        say!(
+            "nothing to submit: {} of {n} cases have finished, the others are queued or running;              `sootpath sweep {} --out {} --collect` rebuilds the tables",
+            n - s.in_flight.len(),
+            path.display(),
+            out.display()
+        );
+        return Ok(());
+    }
+    let cases = format!(
+        "{} of {n} cases (indices {})",
+        s.indices.len(),
+        slurm::array_spec(&s.indices, None)
+    );
+    match (&s.array_job, &s.collect_job) {
+        (Some(array), Some(collect)) => {
+            say!("submitted array job {array}: {cases}, one task each");
+            say!("submitted collect job {collect}: runs when every task has ended (afterany)");
+            say!(
+                "batch scripts: {} and {}",
+                s.array_script.display(),
+                s.collect_script.display()
+            );
+            say!("logs: {}", s.array_script.with_file_name("logs").display());
+            say!("watch them: squeue -j {array},{collect}");
+        }
+        _ => {
+            say!("wrote the batch scripts for {cases}; submit them with:");
+            say!("  jid=$(sbatch --parsable {})", s.array_script.display());
+            say!(
+                "  sbatch --dependency=afterany:$jid {}",
+                s.collect_script.display()
+            );
+        }
     }
     Ok(())
 }

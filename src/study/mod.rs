@@ -4,6 +4,7 @@
 
 pub mod plot;
 pub mod run_plot;
+pub mod slurm;
 pub mod story;
 pub mod story_plot;
 pub mod sweep;

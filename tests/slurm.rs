@@ -1,0 +1,323 @@
+//! A sweep through a real Slurm: the single-node cluster of
+//! tests/slurm/start.sh (slurmctld and slurmd on this machine, 2 CPUs; needs
+//! root and Debian's slurm-wlm and munge). The tables of a sweep submitted
+//! with `--slurm` equal those of a local sweep, but for wall times; after
+//! one array task is cancelled while it runs, submitting again submits that
+//! case only, leaves every finished case as it was, and gives the same
+//! tables.
+
+mod common;
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+/// The cluster tests/slurm/start.sh configures; the test submits to no other.
+const TEST_CLUSTER: &str = "sootpath-test";
+
+/// Six cases: three run lengths (the last about 3 s on one thread, long
+/// enough to be cancelled while it runs) times two replicates.
+const SWEEP: &str = r#"
+mode = "product"
+replicates = 2
+set = ["particles.count=3000", "output.interval_s=5e-4"]
+[vary]
+"run.end_time_s" = [1e-3, 2e-3, 8e-3]
+"#;
+
+/// Index of a long case (run.end_time_s = 8e-3, replicate 0).
+const LONG: usize = 4;
+
+fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .map(|paths| std::env::split_paths(&paths).any(|d| d.join(program).is_file()))
+        .unwrap_or(false)
+}
+
+fn run(cmd: &mut Command) -> Output {
+    let o = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    assert!(
+        o.status.success(),
+        "{cmd:?} failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn sootpath(args: &[&str]) -> String {
+    let o = run(Command::new(env!("CARGO_BIN_EXE_sootpath")).args(args));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The job id after `prefix` in the submitting command's output.
+fn job_id(stdout: &str, prefix: &str) -> String {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix(prefix))
+        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+        .filter(|id| !id.is_empty())
+        .unwrap_or_else(|| panic!("no `{prefix}<id>` in:\n{stdout}"))
+        .to_string()
+}
+
+/// Cancels the jobs it holds when dropped, so a failing test leaves none queued.
+struct Jobs(Vec<String>);
+
+impl Drop for Jobs {
+    fn drop(&mut self) {
+        if !self.0.is_empty() {
+            let _ = Command::new("scancel").args(&self.0).output();
+        }
+    }
+}
+
+/// Waits until Slurm lists none of `jobs` (finished, however).
+fn wait_for(jobs: &[String], limit: Duration) {
+    let start = Instant::now();
+    loop {
+        let o = Command::new("squeue")
+            .args(["-h", "-o", "%i", "-j", &jobs.join(",")])
+            .output()
+            .unwrap();
+        // An id Slurm has forgotten is refused ("Invalid job id"): finished too.
+        if o.stdout.is_empty() {
+            return;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "jobs {jobs:?} still queued after {limit:?}:\n{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// Submits the sweep into `out`; returns (array job, collect job, stdout).
+fn submit(sweep: &Path, out: &Path, extra: &[&str]) -> (String, String, String) {
+    let mut args = vec![
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--slurm",
+        "--time",
+        "5",
+    ];
+    args.extend_from_slice(extra);
+    let stdout = sootpath(&args);
+    (
+        job_id(&stdout, "submitted array job "),
+        job_id(&stdout, "submitted collect job "),
+        stdout,
+    )
+}
+
+/// A table's text without its timing columns (`wall_time_s...`): each row
+/// as the rest of its cells, exactly as written.
+fn without_timings(path: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let keep: Vec<bool> = header
+        .iter()
+        .map(|h| !h.starts_with("wall_time_s"))
+        .collect();
+    assert!(
+        keep.iter().any(|k| !k),
+        "{}: no timing column",
+        path.display()
+    );
+    let mut rows = vec![header];
+    for rec in r.records() {
+        rows.push(rec.unwrap().iter().map(String::from).collect());
+    }
+    rows.into_iter()
+        .map(|row| {
+            row.into_iter()
+                .zip(&keep)
+                .filter(|(_, k)| **k)
+                .map(|(c, _)| c)
+                .collect()
+        })
+        .collect()
+}
+
+fn assert_same_tables(local: &Path, slurm: &Path) {
+    // A header and a row per case, or per parameter point.
+    for (table, lines) in [("results.csv", 7), ("stats.csv", 4)] {
+        let (a, b) = (
+            without_timings(&local.join(table)),
+            without_timings(&slurm.join(table)),
+        );
+        assert_eq!(a.len(), lines, "{table}: {a:?}");
+        assert_eq!(
+            a, b,
+            "{table} of the Slurm sweep differs from the local one"
+        );
+    }
+}
+
+/// (inode, modification time) of every finished case's summary.json.
+fn finished_cases(out: &Path) -> BTreeMap<String, (u64, std::time::SystemTime)> {
+    use std::os::unix::fs::MetadataExt;
+    fs::read_dir(out.join("runs"))
+        .unwrap()
+        .flatten()
+        .filter_map(|e| {
+            let m = fs::metadata(e.path().join("summary.json")).ok()?;
+            let name = e.file_name().to_string_lossy().into_owned();
+            Some((name, (m.ino(), m.modified().unwrap())))
+        })
+        .collect()
+}
+
+fn log_text(out: &Path, prefix: &str) -> String {
+    let logs = out.join("slurm/logs");
+    let mut text = String::new();
+    for e in fs::read_dir(&logs).unwrap().flatten() {
+        if e.file_name().to_string_lossy().starts_with(prefix) {
+            text.push_str(&fs::read_to_string(e.path()).unwrap());
+        }
+    }
+    text
+}
+
+/// build.rs sets `slurm_missing` when sbatch was not on PATH at build time
+/// (never under CI=true), so the test then shows as ignored in the summary.
+#[test]
+#[cfg_attr(
+    slurm_missing,
+    ignore = "needs Slurm (sbatch not on PATH when built) and root; CI=true runs it"
+)]
+fn a_sweep_through_slurm_matches_a_local_one_and_resubmits_only_missing_cases() {
+    if !on_path("sbatch") {
+        panic!(
+            "Slurm (sbatch) is not on PATH{}: apt-get install slurm-wlm munge, or rebuild so \
+             that this test is marked ignored",
+            if std::env::var("CI").as_deref() == Ok("true") {
+                ", and CI=true requires the Slurm test to run"
+            } else {
+                ""
+            }
+        );
+    }
+    let started = Instant::now();
+    run(&mut Command::new(common::repo("tests/slurm/start.sh")));
+    let config = run(Command::new("scontrol").args(["show", "config"]));
+    let config = String::from_utf8_lossy(&config.stdout);
+    assert!(
+        config
+            .lines()
+            .any(|l| l.split_whitespace().collect::<Vec<_>>() == ["ClusterName", "=", TEST_CLUSTER]),
+        "the Slurm controller that answers is not the test cluster `{TEST_CLUSTER}` of \
+         tests/slurm/start.sh: this test submits to no other"
+    );
+    eprintln!("Slurm up after {:.1} s", started.elapsed().as_secs_f64());
+
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = common::write_sweep(tmp.path(), SWEEP);
+    let local = tmp.path().join("local");
+    let t = Instant::now();
+    sootpath(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        local.to_str().unwrap(),
+        "--threads",
+        "2",
+        "--quiet",
+    ]);
+    eprintln!("local sweep: {:.1} s", t.elapsed().as_secs_f64());
+
+    // The whole sweep through Slurm.
+    let whole: PathBuf = tmp.path().join("whole");
+    let t = Instant::now();
+    let (array, collect, stdout) = submit(&sweep, &whole, &[]);
+    let jobs = Jobs(vec![array.clone(), collect.clone()]);
+    assert!(stdout.contains("6 of 6 cases (indices 0-5)"), "{stdout}");
+    assert!(
+        stdout.contains(&format!("squeue -j {array},{collect}")),
+        "{stdout}"
+    );
+    let script = fs::read_to_string(whole.join("slurm/array.sh")).unwrap();
+    assert!(script.contains("#SBATCH --array=0-5\n"), "{script}");
+    assert!(
+        script.contains("--index \"$SLURM_ARRAY_TASK_ID\""),
+        "{script}"
+    );
+    wait_for(&jobs.0, Duration::from_secs(120));
+    eprintln!("sweep through Slurm: {:.1} s", t.elapsed().as_secs_f64());
+    assert!(
+        log_text(&whole, "collect-").contains("6 of 6 cases finished"),
+        "{}",
+        log_text(&whole, "collect-")
+    );
+    assert_same_tables(&local, &whole);
+
+    // One task cancelled while it runs, then the missing case resubmitted.
+    let cut = tmp.path().join("cut");
+    let (array, collect, _) = submit(&sweep, &cut, &["--throttle", "2"]);
+    let mut jobs = Jobs(vec![array.clone(), collect.clone()]);
+    let task = format!("{array}_{LONG}");
+    let t = Instant::now();
+    loop {
+        let o = run(Command::new("squeue").args(["-h", "-o", "%T", "-j", &task]));
+        if String::from_utf8_lossy(&o.stdout).trim() == "RUNNING" {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "task {task} never ran"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    run(Command::new("scancel").arg(&task));
+    wait_for(&jobs.0, Duration::from_secs(120));
+    let collected = log_text(&cut, "collect-");
+    assert!(
+        collected.contains(&format!("missing cases: {LONG} (")) && collected.contains("--slurm"),
+        "the collecting job does not name the cancelled case {LONG}:\n{collected}"
+    );
+    let before = finished_cases(&cut);
+    assert_eq!(
+        before.len(),
+        5,
+        "expected every case but the cancelled one finished: {before:?}"
+    );
+    let results = common::read_csv(&cut.join("results.csv"));
+    assert_eq!(results[LONG]["status"], "pending", "{:?}", results[LONG]);
+
+    let (array, collect, stdout) = submit(&sweep, &cut, &[]);
+    jobs.0.extend([array.clone(), collect.clone()]);
+    assert!(
+        stdout.contains(&format!("1 of 6 cases (indices {LONG})")),
+        "{stdout}"
+    );
+    wait_for(&jobs.0, Duration::from_secs(120));
+    let after = finished_cases(&cut);
+    assert_eq!(after.len(), 6, "{after:?}");
+    for (name, seen) in &before {
+        assert_eq!(
+            after.get(name),
+            Some(seen),
+            "finished case {name} was written again by the resubmission"
+        );
+    }
+    assert_same_tables(&local, &cut);
+    let again = sootpath(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        cut.to_str().unwrap(),
+        "--slurm",
+    ]);
+    assert!(again.contains("nothing to submit"), "{again}");
+    eprintln!(
+        "Slurm test: {:.1} s in all",
+        started.elapsed().as_secs_f64()
+    );
+}
