@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Starts a single-node Slurm cluster on this machine (slurmctld and slurmd on
-# localhost, 2 CPUs, one partition `debug`) for the Slurm test, as root.
+# Starts a single-node Slurm cluster on this machine (slurmctld and slurmd,
+# 2 CPUs, one partition `debug`) for the Slurm test, as root.
 # Needs Debian's `slurm-wlm` and `munge`. Does nothing when a controller
 # already answers and the node is up. Logs go to /var/log/slurm/.
 set -euo pipefail
@@ -32,12 +32,16 @@ if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
   for _ in $(seq 50); do munge -n 2>/dev/null | unmunge >/dev/null 2>&1 && break; sleep 0.1; done
 fi
 
-# slurm.conf: one node named localhost with 2 CPUs; processes tracked without
-# cgroups (containers and CI machines often have none to delegate).
+# slurm.conf: this host as controller and as the one node, with 2 CPUs (or
+# the one there is), reached at 127.0.0.1; processes tracked without cgroups
+# (containers and CI machines often have none to delegate).
+host=$(hostname -s)
+cpus=$(nproc)
+[ "$cpus" -gt 2 ] && cpus=2
 mkdir -p /etc/slurm /var/spool/slurmctld /var/spool/slurmd /var/log/slurm /run/slurm
 cat > /etc/slurm/slurm.conf <<CONF
 ClusterName=sootpath-test
-SlurmctldHost=localhost
+SlurmctldHost=${host}(127.0.0.1)
 SlurmUser=root
 AuthType=auth/munge
 ProctrackType=proctrack/linuxproc
@@ -55,18 +59,19 @@ SlurmdPidFile=/run/slurm/slurmd.pid
 SlurmctldLogFile=/var/log/slurm/slurmctld.log
 SlurmdLogFile=/var/log/slurm/slurmd.log
 MinJobAge=300
-NodeName=localhost NodeAddr=127.0.0.1 CPUs=2 State=UNKNOWN
-PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
+NodeName=${host} NodeAddr=127.0.0.1 CPUs=${cpus} State=UNKNOWN
+PartitionName=debug Nodes=${host} Default=YES MaxTime=INFINITE State=UP
 CONF
 
-pgrep -x slurmctld >/dev/null || slurmctld
-pgrep -x slurmd >/dev/null || slurmd -N localhost
+# A cold start (-c): no jobs or node states of an earlier controller.
+pgrep -x slurmctld >/dev/null || slurmctld -c
+pgrep -x slurmd >/dev/null || slurmd
 for _ in $(seq 100); do
   if scontrol ping >/dev/null 2>&1 && node_up; then
     exit 0
   fi
   # A node left down by an earlier start is brought back.
-  scontrol update nodename=localhost state=resume >/dev/null 2>&1 || true
+  scontrol update nodename="$host" state=resume >/dev/null 2>&1 || true
   sleep 0.2
 done
 echo "tests/slurm/start.sh: Slurm did not come up in 20 s; see /var/log/slurm/slurmctld.log and slurmd.log:" >&2
