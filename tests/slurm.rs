@@ -7,6 +7,7 @@
 //! tables.
 
 mod common;
+use sootpath::study::sweep::Sweep;
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -320,4 +321,164 @@ fn a_sweep_through_slurm_matches_a_local_one_and_resubmits_only_missing_cases() 
         "Slurm test: {:.1} s in all",
         started.elapsed().as_secs_f64()
     );
+}
+
+/// Without Slurm: `--dry-run` writes the scripts, with every option in
+/// them, and submits nothing; the array script runs a case when Slurm's
+/// variable names it; a second dry run then leaves that case out.
+#[test]
+fn a_dry_run_writes_scripts_that_run_the_cases_still_missing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = common::write_sweep(tmp.path(), SWEEP);
+    let out = tmp.path().join("out");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--slurm",
+            "--dry-run",
+            "--set",
+            "particles.count=500",
+        ];
+        a.extend_from_slice(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let first = args(&[
+        "--partition",
+        "short",
+        "--time",
+        "1:00:00",
+        "--mem",
+        "2G",
+        "--cpus-per-task",
+        "2",
+        "--throttle",
+        "3",
+    ]);
+    let stdout = sootpath(&first.iter().map(String::as_str).collect::<Vec<_>>());
+    let array = fs::read_to_string(out.join("slurm/array.sh")).unwrap();
+    let collect = fs::read_to_string(out.join("slurm/collect.sh")).unwrap();
+    for line in [
+        "#SBATCH --array=0-5%3\n",
+        "#SBATCH --partition=short\n",
+        "#SBATCH --time=1:00:00\n",
+        "#SBATCH --mem=2G\n",
+        "#SBATCH --cpus-per-task=2\n",
+        "--set particles.count=500 --index \"$SLURM_ARRAY_TASK_ID\" --threads 2\n",
+    ] {
+        assert!(array.contains(line), "no `{line}` in:\n{array}");
+    }
+    assert!(
+        collect.contains(" --collect\n") && !collect.contains("--array"),
+        "{collect}"
+    );
+    assert!(
+        stdout.contains("sbatch --dependency=afterany:$jid") && stdout.contains("6 of 6 cases"),
+        "{stdout}"
+    );
+    assert!(
+        !out.join("slurm/jobs.tsv").exists(),
+        "a dry run submitted nothing"
+    );
+
+    // Task 2 as Slurm would start it.
+    run(Command::new("bash")
+        .arg(out.join("slurm/array.sh"))
+        .env("SLURM_ARRAY_TASK_ID", "2"));
+    let s = Sweep::load(&sweep, &["particles.count=500".into()]).unwrap();
+    let finished = |i: usize| {
+        Sweep::run_dir(&out, &s.cases[i])
+            .join("summary.json")
+            .is_file()
+    };
+    assert!(finished(2) && !finished(0));
+    let stdout = sootpath(&args(&[]).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        stdout.contains("5 of 6 cases (indices 0-1,3-5)"),
+        "{stdout}"
+    );
+    let array = fs::read_to_string(out.join("slurm/array.sh")).unwrap();
+    assert!(array.contains("#SBATCH --array=0-1,3-5\n"), "{array}");
+}
+
+/// Options Slurm would refuse are refused before anything is written, each
+/// naming the option, the value and what is expected.
+#[test]
+fn bad_slurm_options_are_refused_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = common::write_sweep(tmp.path(), SWEEP);
+    let out = tmp.path().join("out");
+    let refused = |extra: &[&str], wanted: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
+            .args([
+                "sweep",
+                sweep.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
+        for w in wanted {
+            assert!(e.contains(w), "{extra:?}: expected `{w}` in: {e}");
+        }
+        assert!(!out.exists(), "{extra:?} wrote {}", out.display());
+    };
+    refused(
+        &["--slurm", "--time", "2h"],
+        &["--time `2h`", "HOURS:MINUTES:SECONDS"],
+    );
+    refused(&["--slurm", "--mem", "lots"], &["--mem `lots`", "2G"]);
+    refused(
+        &["--slurm", "--partition", "a b"],
+        &["--partition `a b`", "sinfo"],
+    );
+    refused(
+        &["--slurm", "--throttle", "0"],
+        &["--throttle", "at least 1"],
+    );
+    refused(
+        &["--slurm", "--cpus-per-task", "0"],
+        &["cpus-per-task", "at least 1"],
+    );
+    refused(&["--time", "30"], &["--slurm"]);
+    refused(&["--slurm", "--index", "1"], &["--index", "--slurm"]);
+    let other = tmp.path().join("adaptive");
+    fs::create_dir(&other).unwrap();
+    let adaptive = common::write_sweep(
+        &other,
+        &format!("target_relative_ci = 0.1\nmax_replicates = 4\n{SWEEP}"),
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
+        .args([
+            "sweep",
+            adaptive.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--slurm", "--dry-run"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("target_relative_ci"),
+        "{e}"
+    );
+    let spaced = tmp.path().join("with space");
+    let o = Command::new(env!("CARGO_BIN_EXE_sootpath"))
+        .args([
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            spaced.to_str().unwrap(),
+        ])
+        .args(["--slurm", "--dry-run"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("space"), "{e}");
 }

@@ -885,6 +885,76 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
 mod tests {
     use super::*;
 
+    /// Names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut n: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        n.sort();
+        n
+    }
+
+    /// A directory `name` in `parent` holding `summary.json` = `text`.
+    fn run_dir(parent: &Path, name: &str, text: &str) -> PathBuf {
+        let d = parent.join(name);
+        fs::create_dir(&d).unwrap();
+        fs::write(d.join("summary.json"), text).unwrap();
+        d
+    }
+
+    fn dead_pid() -> u32 {
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        child.wait().unwrap();
+        pid
+    }
+
+    #[test]
+    fn replacing_by_two_renames_leaves_the_new_contents_and_nothing_else() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = run_dir(tmp.path(), "run", "old");
+        fs::write(dir.join("only-old.txt"), "").unwrap();
+        let new = run_dir(tmp.path(), &temp_name("tmp"), "new");
+        replace_by_two_renames(&new, &dir).unwrap();
+        assert_eq!(fs::read_to_string(dir.join("summary.json")).unwrap(), "new");
+        assert_eq!(names(&dir), ["summary.json"]);
+        assert_eq!(names(tmp.path()), ["run"]);
+    }
+
+    /// A process killed between the two renames left the target absent, the
+    /// old directory aside and the new one whole beside its note.
+    #[test]
+    fn a_replacement_cut_between_its_renames_is_completed_by_the_next_write() {
+        let tmp = tempfile::tempdir().unwrap();
+        let stem = |n: u32| format!("{TEMP_PREFIX}{}-{}-{n}", host_tag(), dead_pid());
+        let (cut, other) = (stem(0), stem(1));
+        run_dir(tmp.path(), &format!("{cut}.tmp"), "new");
+        fs::write(tmp.path().join(format!("{cut}.replaces")), "run").unwrap();
+        run_dir(tmp.path(), &format!("{cut}-9.old"), "old");
+        // A killed write that had not reached its swap is only removed.
+        run_dir(tmp.path(), &format!("{other}.tmp"), "half");
+        recover_temps(tmp.path());
+        assert_eq!(names(tmp.path()), ["run"]);
+        let summary = tmp.path().join("run/summary.json");
+        assert_eq!(fs::read_to_string(summary).unwrap(), "new");
+    }
+
+    /// Killed before its first rename, or after its second: the target is
+    /// there, so the note moves nothing.
+    #[test]
+    fn a_dead_note_whose_target_exists_moves_nothing() {
+        let tmp = tempfile::tempdir().unwrap();
+        let stem = format!("{TEMP_PREFIX}{}-{}-0", host_tag(), dead_pid());
+        run_dir(tmp.path(), "run", "old");
+        run_dir(tmp.path(), &format!("{stem}.tmp"), "new");
+        fs::write(tmp.path().join(format!("{stem}.replaces")), "run").unwrap();
+        recover_temps(tmp.path());
+        assert_eq!(names(tmp.path()), ["run"]);
+        let summary = tmp.path().join("run/summary.json");
+        assert_eq!(fs::read_to_string(summary).unwrap(), "old");
+    }
+
     /// The csv crate's text of `rows`, header first.
     fn csv_text<T: Serialize>(rows: &[T]) -> Vec<u8> {
         let mut w = csv::Writer::from_writer(Vec::new());
