@@ -302,8 +302,10 @@ fn run(
         set.push(format!("run.seed={s}"));
     }
     let case = load(Some(case_path), &set)?;
-    // Claim the output directory, then refuse a bad one, before spending the
-    // run on it; the claim is held until the results are in place.
+    // Refuse a bad output directory and claim it before spending the run on
+    // it (checked again under the claim, which is held until the results
+    // are in place).
+    sootpath::output::run_dir::check_target(out, force)?;
     let _claim = sootpath::output::run_dir::lock_output(out)?;
     sootpath::output::run_dir::check_target(out, force)?;
     let threads = all_threads(threads)?;
@@ -338,6 +340,7 @@ fn resume_run(dir: &Path, threads: Option<usize>, force: bool, quiet: bool) -> R
             checkpoint.display()
         ));
     }
+    sootpath::output::run_dir::check_target(dir, force)?;
     let _claim = sootpath::output::run_dir::lock_output(dir)?;
     sootpath::output::run_dir::check_target(dir, force)?;
     let threads = all_threads(threads)?;
