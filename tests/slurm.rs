@@ -262,6 +262,18 @@ fn a_sweep_through_slurm_matches_a_local_one_and_resubmits_only_missing_cases() 
     let cut = tmp.path().join("cut");
     let (array, collect, _) = submit(&sweep, &cut, &["--throttle", "2"]);
     let mut jobs = Jobs(vec![array.clone(), collect.clone()]);
+    // While they are queued or running, submitting again submits none of them.
+    let again = sootpath(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        cut.to_str().unwrap(),
+        "--slurm",
+    ]);
+    assert!(
+        again.contains("are still queued or running") && again.contains("nothing to submit"),
+        "{again}"
+    );
     let task = format!("{array}_{LONG}");
     let t = Instant::now();
     loop {

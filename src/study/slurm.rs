@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// What the array and the collecting job ask of Slurm.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct SlurmOptions {
     /// `--partition` (default: the cluster's default partition).
     pub partition: Option<String>,
@@ -31,7 +31,7 @@ pub struct SlurmOptions {
 }
 
 /// The sweep's own command-line settings that every task must repeat.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct SweepArgs {
     /// The sootpath binary the tasks run (on a shared file system).
     pub exe: PathBuf,
@@ -402,7 +402,10 @@ fn queued_cases(dir: &Path) -> Result<Vec<usize>, String> {
         .lines()
         .filter_map(|l| {
             let (job, task) = l.trim().split_once(' ')?;
-            ours.contains(&job).then(|| task.trim().parse().ok())?
+            if !ours.contains(&job) {
+                return None;
+            }
+            task.trim().parse().ok()
         })
         .collect();
     cases.sort_unstable();
