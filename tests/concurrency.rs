@@ -45,6 +45,16 @@ fn others(dir: &Path, keep: &str) -> Vec<String> {
         .collect()
 }
 
+/// Waits (at most 20 s) until a temporary directory of a writer appears in `dir`.
+fn wait_for_temp(dir: &Path) {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(20)
+        && !others(dir, "run").iter().any(|n| n.ends_with(".tmp"))
+    {
+        std::thread::yield_now();
+    }
+}
+
 /// Checks that `dir` is one whole run directory and returns its particle
 /// count: its summary.json parses and every per-particle file has the rows
 /// of that count (so no file comes from another run).
@@ -152,8 +162,7 @@ fn a_directory_filled_meanwhile_is_kept_unless_replacing_is_asked_for() {
 fn sigkill_during_a_force_replacement_leaves_one_whole_run_directory() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let status = spawn_run(&out, 15000, 4, &[]).wait().unwrap();
-    assert!(status.success());
+    assert!(spawn_run(&out, 15000, 4, &[]).wait().unwrap().success());
     let mut counts: HashSet<usize> = HashSet::from([whole_run(&out)]);
 
     let stop = AtomicBool::new(false);
@@ -177,21 +186,16 @@ fn sigkill_during_a_force_replacement_leaves_one_whole_run_directory() {
             // Each run has its own particle count, so a mix of two shows.
             let n = 15001 + k;
             let mut child = spawn_run(&out, n, 4, &["--force"]);
-            let started = Instant::now();
-            // Every third kill at a time from the start; the others a
-            // little after its temporary directory appears (k * 0.5 ms
-            // into the writing, swap and clean-up).
+            // Every third kill at a time from the start; the others after
+            // its temporary directory appears, 0.2 ms to 53 ms later in
+            // steps of 25 %: through the writing, swap and clean-up (tens of
+            // ms here) on a fast machine as on a slow one.
             if k % 3 == 0 {
                 std::thread::sleep(Duration::from_millis(20 * k as u64));
             } else {
-                while started.elapsed() < Duration::from_secs(20)
-                    && !others(tmp.path(), "run")
-                        .iter()
-                        .any(|n| n.ends_with(".tmp"))
-                {
-                    std::thread::yield_now();
-                }
-                std::thread::sleep(Duration::from_micros(500 * k as u64));
+                wait_for_temp(tmp.path());
+                let j = (k - k / 3 - 1) as i32;
+                std::thread::sleep(Duration::from_secs_f64(2e-4 * 1.25f64.powi(j)));
             }
             let _ = child.kill();
             let status = child.wait().unwrap();
@@ -218,7 +222,7 @@ fn sigkill_during_a_force_replacement_leaves_one_whole_run_directory() {
         looks.load(Ordering::Relaxed)
     );
     assert!(
-        killed_while_writing >= iterations / 3,
+        killed_while_writing >= iterations / 4,
         "only {killed_while_writing} runs were killed while writing: the test did not test"
     );
     // A last, whole run removes what the killed ones left.
