@@ -613,7 +613,8 @@ fn slurm_command(
     }
     if s.indices.is_empty() {
         say!(
-            "nothing to submit: {} of {n} cases have finished, the others are queued or running;              `sootpath sweep {} --out {} --collect` rebuilds the tables",
+            "nothing to submit: {} of {n} cases have finished, the others are queued or running; \
+             `sootpath sweep {} --out {} --collect` rebuilds the tables",
             n - s.in_flight.len(),
             path.display(),
             out.display()

@@ -141,7 +141,8 @@ pub fn lock_output(dir: &Path) -> Result<OutputLock, String> {
                 let holder = fs::read_to_string(&path).unwrap_or_default();
                 let holder = holder.trim();
                 return Err(format!(
-                    "output directory {} is being written by another sootpath process{}:                      wait for it to finish, or choose another --out (lock file {})",
+                    "output directory {} is being written by another sootpath process{}: \
+                     wait for it to finish, or choose another --out (lock file {})",
                     dir.display(),
                     if holder.is_empty() {
                         String::new()
