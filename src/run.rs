@@ -14,6 +14,7 @@ use crate::input::config::{
     SizeDistribution, TurbulenceSource,
 };
 use crate::lineage::Lineage;
+use crate::output::csv_text::decimal_multiple;
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::drag::StokesNumbers;
@@ -686,7 +687,7 @@ impl Snapshotter {
                 .collect();
         self.snapshots.push(ParticleSnapshot {
             step: sim.step,
-            time_s: sim.time,
+            time_s: sim_time(sim),
             id: p.id.clone(),
             pos: p.pos.iter().map(|x| [x.x, x.y, x.z]).collect(),
             vel: p.vel.iter().map(|v| [v.x, v.y, v.z]).collect(),
@@ -846,6 +847,12 @@ fn momentum_and_energy(sim: &Simulation) -> (Vec3, f64) {
     (mom, ke)
 }
 
+/// The time of the simulation's step for the files, `step * dt` in decimal
+/// ([`decimal_multiple`]): `0.000075`, not the float product's `0.00007500000000000001`.
+fn sim_time(sim: &Simulation) -> f64 {
+    decimal_multiple(sim.step, sim.settings.dt, 0)
+}
+
 fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
     let mut counts: Vec<u64> = Vec::new();
     for &d in &sim.particles.diameter {
@@ -856,7 +863,7 @@ fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
         counts[k] += 1;
     }
     SizeSnapshot {
-        time_s: sim.time,
+        time_s: sim_time(sim),
         counts,
     }
 }
@@ -864,7 +871,7 @@ fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
 fn sample(sim: &Simulation, last: &Counts) -> Sample {
     let c = &sim.counts;
     Sample {
-        time_s: sim.time,
+        time_s: sim_time(sim),
         particles: sim.particles.len(),
         collisions_total: c.collisions,
         agglomerations_total: c.agglomerations,

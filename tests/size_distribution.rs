@@ -89,3 +89,58 @@ fn size_distribution_keys_are_checked() {
     let e = try_set(&["particles.size_distribution=gamma"]);
     assert!(e.contains("size_distribution"), "{e}");
 }
+
+/// The bin edges and output times read back as the decimal multiples they
+/// are (i * width, step * dt), in shortest form: the same edge has the same
+/// text in every row, an upper edge is the next bin's lower edge, and a
+/// time joins exactly across `size_distribution.csv` and `timeseries.csv`.
+#[test]
+fn size_edges_and_times_are_written_as_decimal_multiples() {
+    let c = case(
+        "cases/paper/baseline.toml",
+        &[
+            "particles.count=3000",
+            "particles.size_distribution=lognormal",
+            "particles.geometric_std=1.4",
+            "run.dt_s=2.5e-6",
+            "output.interval_s=7.5e-6",
+            "run.end_time_s=4.5e-5",
+            "output.size_bin_width_m=1e-7",
+        ],
+    );
+    let r = run_case(&c, 2);
+    let (_guard, dir) = common::written(&r);
+    let sizes = common::read_csv(&dir.join("size_distribution.csv"));
+    let series = common::read_csv(&dir.join("timeseries.csv"));
+    // What a hand-typed decimal is: k tenths of a micrometre, k steps of dt.
+    let tenths = |k: i64| format!("{:?}", k as f64 / 10.0);
+    let mut edges_seen = 0;
+    for (k, row) in sizes.iter().enumerate() {
+        let lo: f64 = row["bin_lower_um"].parse().unwrap();
+        let hi: f64 = row["bin_upper_um"].parse().unwrap();
+        let i = (lo * 10.0).round() as i64;
+        assert_eq!(row["bin_lower_um"], tenths(i), "row {k}");
+        assert_eq!(row["bin_upper_um"], tenths(i + 1), "row {k}");
+        assert!(hi > lo);
+        if let Some(next) = sizes.get(k + 1).filter(|n| n["time_s"] == row["time_s"]) {
+            assert_eq!(next["bin_lower_um"], row["bin_upper_um"], "row {k}");
+        }
+        edges_seen += 1;
+    }
+    assert!(edges_seen > 40, "only {edges_seen} rows");
+    let mut times: Vec<String> = sizes.iter().map(|r| r["time_s"].clone()).collect();
+    times.dedup();
+    let series_times: Vec<String> = series.iter().map(|r| r["time_s"].clone()).collect();
+    assert_eq!(times, series_times, "the two files' times join exactly");
+    // Output times k * 7.5e-6 s: each the float nearest its decimal value,
+    // written without noise digits (`0.0000225`, not `0.000022500000000000002`).
+    let parsed: Vec<f64> = series_times.iter().map(|t| t.parse().unwrap()).collect();
+    let expected: Vec<f64> = (0..=6)
+        .map(|k| format!("{}e-7", 75 * k).parse().unwrap())
+        .collect();
+    assert_eq!(parsed, expected);
+    assert!(
+        series_times.iter().all(|t| t.len() <= 9),
+        "{series_times:?}"
+    );
+}

@@ -78,3 +78,56 @@ impl<'a> Record<'a> {
         self.out.push(b'\n');
     }
 }
+
+/// `n * x * 10^shift` computed in decimal on the shortest digits that give
+/// back `x` (what ryu writes for it), then rounded once to a float: the
+/// times `step * dt` and bin edges `i * w` of the files. Multiplying the
+/// floats instead rounds `x` first, so `3 * 2.5e-5` comes out as
+/// `0.00007500000000000001` and an edge `42 * 1e-7` m as `4.199999999999999` um, and exact
+/// joins on the written values fail; this writes `0.000075` and `4.2`.
+pub fn decimal_multiple(n: u64, x: f64, shift: i32) -> f64 {
+    let float = || n as f64 * x * 10f64.powi(shift);
+    if !x.is_finite() || x == 0.0 {
+        return float();
+    }
+    let mut buf = ryu::Buffer::new();
+    let text = buf.format_finite(x.abs());
+    let (mantissa, exp) = text.split_once('e').unwrap_or((text, "0"));
+    let (whole, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let digits = format!("{whole}{frac}");
+    let (Ok(m), Ok(e)) = (digits.parse::<u128>(), exp.parse::<i32>()) else {
+        return float();
+    };
+    let Some(product) = m.checked_mul(n as u128) else {
+        return float();
+    };
+    let sign = if x < 0.0 { "-" } else { "" };
+    let e = e - frac.len() as i32 + shift;
+    format!("{sign}{product}e{e}")
+        .parse()
+        .unwrap_or_else(|_| float())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::decimal_multiple;
+
+    #[test]
+    fn multiples_are_the_decimal_products() {
+        let shortest = |v: f64| ryu::Buffer::new().format(v).to_string();
+        // Float products that carry noise; the decimal ones do not.
+        assert_eq!(shortest(3.0 * 2.5e-5), "0.00007500000000000001");
+        assert_eq!(shortest(decimal_multiple(3, 2.5e-5, 0)), "0.000075");
+        assert_eq!(shortest(42.0 * 1e-7 * 1e6), "4.199999999999999");
+        assert_eq!(shortest(decimal_multiple(42, 1e-7, 6)), "4.2");
+        assert_eq!(shortest(decimal_multiple(62, 1e-7, 6)), "6.2");
+        assert_eq!(shortest(decimal_multiple(7, -0.3, 0)), "-2.1");
+        assert_eq!(decimal_multiple(0, 2.5e-5, 0), 0.0);
+        assert_eq!(decimal_multiple(u64::MAX, 1.5, 0), u64::MAX as f64 * 1.5);
+        // Every multiple of a step is the float nearest its decimal value.
+        for k in 0..2000u64 {
+            let v = decimal_multiple(k, 1e-5, 0);
+            assert_eq!(v, format!("{k}e-5").parse::<f64>().unwrap(), "k = {k}");
+        }
+    }
+}

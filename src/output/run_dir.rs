@@ -4,7 +4,7 @@
 //! half-replaced result directory.
 
 use crate::lineage::{Fate, Merge};
-use crate::output::csv_text::{Record, TextRow};
+use crate::output::csv_text::{decimal_multiple, Record, TextRow};
 use crate::physics::uncertainty::{poisson_ci95, wilson_ci95};
 use crate::run::RunResult;
 use crate::simulation::{CollisionEvent, Outcome};
@@ -333,17 +333,22 @@ struct SizeRow {
     count: u64,
 }
 
+/// The bins' edges are whole multiples of the width (the origin is one):
+/// each is written as the decimal multiple, so the same edge reads the same
+/// in every row and every run of that width.
 fn size_rows(r: &RunResult) -> impl Iterator<Item = SizeRow> + '_ {
+    let first = (r.bin_origin_m / r.bin_width_m).round() as u64;
+    let edge = move |i: u64| decimal_multiple(i, r.bin_width_m, 6);
     r.snapshots.iter().flat_map(move |s| {
-        s.counts.iter().enumerate().map(move |(k, &count)| {
-            let lo = r.bin_origin_m + k as f64 * r.bin_width_m;
-            SizeRow {
+        s.counts
+            .iter()
+            .zip(first..)
+            .map(move |(&count, i)| SizeRow {
                 time_s: s.time_s,
-                bin_lower_um: lo * 1e6,
-                bin_upper_um: (lo + r.bin_width_m) * 1e6,
+                bin_lower_um: edge(i),
+                bin_upper_um: edge(i + 1),
                 count,
-            }
-        })
+            })
     })
 }
 
