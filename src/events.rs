@@ -10,6 +10,8 @@ pub enum Outcome {
     Agglomeration,
     FrictionSliding,
     FrictionNonSliding,
+    /// `collision.ghost`: a contact counted, with no outcome applied.
+    Ghost,
 }
 
 impl Outcome {
@@ -18,6 +20,7 @@ impl Outcome {
             Outcome::Agglomeration => "agglomeration",
             Outcome::FrictionSliding => "friction_sliding",
             Outcome::FrictionNonSliding => "friction_non_sliding",
+            Outcome::Ghost => "ghost",
         }
     }
 }

@@ -47,7 +47,7 @@ enum Command {
         /// Replace a non-empty output directory.
         #[arg(long)]
         force: bool,
-        /// No progress bar.
+        /// No progress bar and no info notes: only warnings, errors and the final line.
         #[arg(long)]
         quiet: bool,
     },
@@ -306,8 +306,10 @@ fn finish_run(
     quiet: bool,
     checkpoint: &Path,
 ) -> Result<(), String> {
-    for n in &result.resolved.notes {
-        eprintln!("info: {n}");
+    if !quiet {
+        for n in &result.resolved.notes {
+            eprintln!("info: {n}");
+        }
     }
     for w in &result.resolved.warnings {
         eprintln!("warning: {w}");
@@ -322,45 +324,56 @@ fn finish_run(
             )
         })?;
     }
-    if !quiet {
-        let s = sootpath::output::run_dir::summary(result);
-        let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-        // A count or frequency with its 95 % interval, as summary.json has them.
-        let count = |k: &str| {
-            let ci = &s["counts"][format!("{k}_ci95")];
-            format!("{} [{:.1}, {:.1}]", s["counts"][k], f(&ci[0]), f(&ci[1]))
-        };
-        let ci = |k: &str, show: fn(f64) -> String| {
-            let v = &s["frequencies"][format!("{k}_ci95")];
-            format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
-        };
-        let stopped = if s["run"]["stopped_by"] == "run.stop_at_collisions" {
-            format!(
-                " (stopped by run.stop_at_collisions at t = {:.4e} s)",
-                f(&s["run"]["end_time_s"])
+    let s = sootpath::output::run_dir::summary(result);
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    // A count or frequency with its 95 % interval, as summary.json has them.
+    let count = |k: &str| {
+        let ci = &s["counts"][format!("{k}_ci95")];
+        format!("{} [{:.1}, {:.1}]", s["counts"][k], f(&ci[0]), f(&ci[1]))
+    };
+    let ci = |k: &str, show: fn(f64) -> String| {
+        let v = &s["frequencies"][format!("{k}_ci95")];
+        format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
+    };
+    let stopped = if s["run"]["stopped_by"] == "run.stop_at_collisions" {
+        format!(
+            " (stopped by run.stop_at_collisions at t = {:.4e} s)",
+            f(&s["run"]["end_time_s"])
+        )
+    } else {
+        String::new()
+    };
+    // The reminder of summary.json's motion.note, short: a langevin rate is
+    // kinetic theory's, far above what correlated turbulence gives.
+    let model = if s["motion"]["note"].is_string() {
+        format!(
+            "; langevin motion: rates of kinetic theory, {} x Saffman-Turner here (docs/model.md section 9)",
+            sootpath::output::rates::significant(
+                f(&s["theory"]["kinetic_collisions"]) / f(&s["theory"]["saffman_turner_collisions"]),
+                2
             )
-        } else {
-            String::new()
-        };
-        eprintln!(
-            "{} steps{stopped}, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} {} /m^3/s, \
-             f_a/f_c {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
-            s["run"]["steps"],
-            count("collisions"),
-            count("agglomerations"),
-            count("friction_collisions"),
-            f(&s["frequencies"]["f_c_per_m3_s"]),
-            ci("f_c_per_m3_s", |v| format!("{v:.3e}")),
-            match s["frequencies"]["f_a_over_f_c"].as_f64() {
-                Some(r) => format!("= {r:.4} {}", ci("f_a_over_f_c", |v| format!("{v:.3}"))),
-                None => "undefined (no collision)".into(),
-            },
-            f(&s["particles"]["d_min_m"]) * 1e6,
-            f(&s["particles"]["d_max_m"]) * 1e6,
-            result.wall_time_s,
-            out.display()
-        );
-    }
+        )
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "{} steps{stopped}, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} {} /m^3/s, \
+         f_a/f_c {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}{model}",
+        s["run"]["steps"],
+        count("collisions"),
+        count("agglomerations"),
+        count("friction_collisions"),
+        f(&s["frequencies"]["f_c_per_m3_s"]),
+        ci("f_c_per_m3_s", |v| format!("{v:.3e}")),
+        match s["frequencies"]["f_a_over_f_c"].as_f64() {
+            Some(r) => format!("= {r:.4} {}", ci("f_a_over_f_c", |v| format!("{v:.3}"))),
+            None => "undefined (no collision)".into(),
+        },
+        f(&s["particles"]["d_min_m"]) * 1e6,
+        f(&s["particles"]["d_max_m"]) * 1e6,
+        result.wall_time_s,
+        out.display()
+    );
     Ok(())
 }
 
@@ -467,18 +480,16 @@ fn sweep_command(
         .map(|r| sw.cases[r.case].name.clone())
         .collect();
     let pending = rows.len() - ok - failed.len() - changed.len();
-    if !quiet || !failed.is_empty() {
-        eprintln!(
-            "{ok} of {} cases finished, {} failed, {pending} pending, {} run with other inputs; \
-             tables in {}, {} figure files in {}",
-            rows.len(),
-            failed.len(),
-            changed.len(),
-            out.join("results.csv").display(),
-            figures.len(),
-            out.join("figures").display()
-        );
-    }
+    eprintln!(
+        "{ok} of {} cases finished, {} failed, {pending} pending, {} run with other inputs; \
+         tables in {}, {} figure files in {}",
+        rows.len(),
+        failed.len(),
+        changed.len(),
+        out.join("results.csv").display(),
+        figures.len(),
+        out.join("figures").display()
+    );
     if !changed.is_empty() {
         return Err(format!(
             "{} finished case(s) were run with other inputs than the sweep gives now ({}): they are \

@@ -154,6 +154,7 @@ impl Simulation {
                 k.friction_collisions += 1;
                 k.friction_non_sliding += 1;
             }
+            Outcome::Ghost => k.ghost_contacts += 1,
         }
         let p = &self.particles;
         self.events.push(CollisionEvent {
@@ -237,8 +238,19 @@ impl Simulation {
         if t == 0.0 && self.settings.bx.min_image(&p.pos[i], &p.pos[j]).norm() < contact {
             return;
         }
-        self.counts.collisions += 1;
-        self.counts.ghost_contacts += 1;
+        // Recorded like a collision (events.csv), so that the contacts of a
+        // ghost run can be split by the pair's sizes and speeds afterwards.
+        let contact = Contact {
+            n: (self.settings.bx.min_image(&p.pos[i], &p.pos[j]) + self.offset_at(j, t)
+                - self.offset_at(i, t))
+            .normalize(),
+            v1: self.velocity_at(i, t),
+            v2: self.velocity_at(j, t),
+            m1: self.settings.material.mass(p.diameter[i]),
+            m2: self.settings.material.mass(p.diameter[j]),
+        };
+        let v_cr = self.critical_velocity(p.diameter[i], p.diameter[j]);
+        self.record(i, j, t, &contact, v_cr, Outcome::Ghost, None);
     }
 
     pub(crate) fn stochastic_outcome(&mut self, i: usize, j: usize, n: Vec3) {

@@ -13,7 +13,8 @@ pub struct Particles {
     pub id: Vec<u32>,
     /// Position, wrapped into the box, m.
     pub pos: Vec<Vec3>,
-    /// Velocity relative to the mean flow, m/s.
+    /// Velocity in the frame of the box, m/s: relative to the mean flow, or
+    /// under `correlated` to the fluid parcel that holds the box (docs/model.md section 7).
     pub vel: Vec<Vec3>,
     /// Fluid velocity seen (fluctuation), m/s.
     pub us: Vec<Vec3>,

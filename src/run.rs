@@ -623,6 +623,11 @@ pub struct Sample {
     pub friction_interval: u64,
     pub mean_diameter_m: f64,
     pub max_diameter_m: f64,
+    /// Variance of the particles' velocities about their mean, per
+    /// component (the mean of the x, y and z variances), m^2/s^2: u'^2 T_L /
+    /// (T_L + tau_p) for `langevin` without collisions; collisions move it
+    /// (docs/model.md section 4).
+    pub particle_velocity_variance_m2_s2: f64,
 }
 
 /// A size distribution: counts in bins of `width` starting at `origin`.
@@ -640,7 +645,7 @@ pub struct ParticleSnapshot {
     pub id: Vec<u32>,
     /// Position wrapped into the box, m.
     pub pos: Vec<[f64; 3]>,
-    /// Velocity relative to the mean flow, m/s.
+    /// Velocity in the frame of the box, m/s (as `Particles::vel`).
     pub vel: Vec<[f64; 3]>,
     pub diameter_m: Vec<f64>,
     /// Fate so far: 0 = untouched (has absorbed nothing yet), 1 = grower.
@@ -868,6 +873,17 @@ fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
     }
 }
 
+/// The variance of `vel` about its mean, per component (the mean of the
+/// three components' variances), m^2/s^2; 0 for fewer than two particles.
+fn velocity_variance(vel: &[Vec3]) -> f64 {
+    let n = vel.len() as f64;
+    if vel.len() < 2 {
+        return 0.0;
+    }
+    let mean = vel.iter().sum::<Vec3>() / n;
+    vel.iter().map(|v| (v - mean).norm_squared()).sum::<f64>() / (3.0 * (n - 1.0))
+}
+
 fn sample(sim: &Simulation, last: &Counts) -> Sample {
     let c = &sim.counts;
     Sample {
@@ -881,6 +897,7 @@ fn sample(sim: &Simulation, last: &Counts) -> Sample {
         friction_interval: c.friction_collisions - last.friction_collisions,
         mean_diameter_m: sim.mean_diameter(),
         max_diameter_m: sim.particles.diameter.iter().cloned().fold(0.0, f64::max),
+        particle_velocity_variance_m2_s2: velocity_variance(&sim.particles.vel),
     }
 }
 

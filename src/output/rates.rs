@@ -4,6 +4,7 @@
 //! `rates`), each with the exact Poisson 95 % interval of its count. Rates
 //! are events per box volume per simulated time (m^-3 s^-1), as f_c is.
 
+use crate::input::config::MotionModel;
 use crate::physics::uncertainty::{poisson_ci95, wilson_ci95};
 use crate::run::{RunResult, Sample};
 use serde::Serialize;
@@ -44,6 +45,7 @@ pub struct TimeseriesRow {
     friction_interval: u64,
     mean_diameter_m: f64,
     max_diameter_m: f64,
+    particle_velocity_variance_m2_s2: f64,
     collision_rate_per_m3_s: Option<f64>,
     collision_rate_per_m3_s_ci95_low: Option<f64>,
     collision_rate_per_m3_s_ci95_high: Option<f64>,
@@ -74,6 +76,7 @@ pub fn timeseries_rows(
             friction_interval: s.friction_interval,
             mean_diameter_m: s.mean_diameter_m,
             max_diameter_m: s.max_diameter_m,
+            particle_velocity_variance_m2_s2: s.particle_velocity_variance_m2_s2,
             collision_rate_per_m3_s: c.map(|r| r.0),
             collision_rate_per_m3_s_ci95_low: c.map(|r| r.1[0]),
             collision_rate_per_m3_s_ci95_high: c.map(|r| r.1[1]),
@@ -143,6 +146,33 @@ pub fn ratio_ci95(n1: u64, t1: f64, n2: u64, t2: f64) -> Option<(f64, [f64; 2])>
     let [lo, hi] = wilson_ci95(n2, n1 + n2)?;
     let rho = |p: f64| p * t1 / ((1.0 - p) * t2);
     Some((n2 as f64 * t1 / (n1 as f64 * t2), [rho(lo), rho(hi)]))
+}
+
+/// For a `langevin` run, what its rates are: kinetic theory's, and how far
+/// above Saffman-Turner's that is for its initial state (docs/model.md
+/// section 9); `None` for the other models.
+pub fn langevin_note(r: &RunResult) -> Option<String> {
+    if r.case.motion.model != MotionModel::Langevin {
+        return None;
+    }
+    let th = &r.resolved.theory;
+    Some(format!(
+        "motion.model = \"langevin\" gives every particle its own fluid velocity, independent of its \
+         neighbours', so its collision rates follow kinetic theory, here {} times Saffman-Turner's \
+         (theory.kinetic_collisions over theory.saffman_turner_collisions); turbulence that moves \
+         near neighbours together gives rates nearer Saffman-Turner's: see docs/model.md section 9 \
+         and motion.model = \"correlated\"",
+        significant(th.kinetic_collisions / th.saffman_turner_collisions, 2)
+    ))
+}
+
+/// `x` rounded to `digits` significant figures.
+pub fn significant(x: f64, digits: i32) -> f64 {
+    if !(x.is_finite() && x != 0.0) {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
 }
 
 /// `summary.json`'s `rates`.
@@ -261,6 +291,7 @@ mod tests {
                 friction_interval: 1,
                 mean_diameter_m: 5e-6,
                 max_diameter_m: 6e-6,
+                particle_velocity_variance_m2_s2: 1e-2,
             })
             .collect()
     }

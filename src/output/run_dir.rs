@@ -445,7 +445,8 @@ struct ParticleRow {
     absorbed_total: usize,
     root_id: u32,
     /// Final state of a survivor (empty for absorbed particles): position
-    /// wrapped into the box, m, and velocity relative to the mean flow, m/s.
+    /// wrapped into the box, m, and velocity in the frame of the box, m/s
+    /// (docs/model.md section 7).
     x_m: Option<f64>,
     y_m: Option<f64>,
     z_m: Option<f64>,
@@ -622,6 +623,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
         "motion": {
             "model": r.case.motion.model,
             "field": r.resolved.field,
+            "note": crate::output::rates::langevin_note(r),
         },
         "counts": counts_with_intervals(c),
         "frequencies": {

@@ -190,7 +190,7 @@ fn check_events(
     let mut diameter = initial_diameters.to_vec();
     let mut alive = vec![true; n];
     let mut last_step = 0u64;
-    let (mut agglomerations, mut friction) = (0u64, 0u64);
+    let (mut agglomerations, mut friction, mut ghosts) = (0u64, 0u64, 0u64);
     // Diameters are written with round-trip precision; allow only rounding.
     let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
     for (k, e) in events.iter().enumerate() {
@@ -287,6 +287,7 @@ fn check_events(
                     ),
                 ))
             }
+            (Outcome::Ghost, None) => ghosts += 1,
             (_, None) => friction += 1,
         }
     }
@@ -294,6 +295,7 @@ fn check_events(
         ("counts.collisions", events.len() as u64),
         ("counts.agglomerations", agglomerations),
         ("counts.friction_collisions", friction),
+        ("counts.ghost_contacts", ghosts),
     ] {
         let recorded = summary_u64(summary, summary_path, key)?;
         if recorded != found {
