@@ -2,11 +2,10 @@
 //! - `SOOTPATH_GIT_COMMIT`: the checkout's short commit, with `-dirty` when
 //!   tracked files differ from it, or `unknown` without git (e.g. a source
 //!   tarball); `sootpath --version` and every summary.json carry it.
-//! - the `openfoam_missing` cfg: set when `simpleFoam` is not on PATH and CI is
-//!   not `true`, so that the OpenFOAM chain test is marked ignored (and shows as
-//!   such in the `cargo test` summary) instead of passing without running.
-//!   Under `CI=true` it is never set: the test then runs and fails loudly when
-//!   OpenFOAM is missing.
+//!
+//! Nothing here depends on the environment (PATH, CI): a build from a shell
+//! with another PATH reuses the last one. Whether OpenFOAM is installed is
+//! asked by the OpenFOAM chain test when it runs (tests/openfoam_reader.rs).
 
 use std::path::Path;
 use std::process::Command;
@@ -55,32 +54,8 @@ fn watch_git() {
     }
 }
 
-fn on_path(program: &str) -> bool {
-    std::env::var_os("PATH")
-        .map(|paths| std::env::split_paths(&paths).any(|d| d.join(program).is_file()))
-        .unwrap_or(false)
-}
-
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rustc-env=SOOTPATH_GIT_COMMIT={}", commit());
     watch_git();
-
-    println!("cargo:rustc-check-cfg=cfg(openfoam_missing)");
-    println!("cargo:rerun-if-env-changed=PATH");
-    println!("cargo:rerun-if-env-changed=CI");
-    let ci = std::env::var("CI").as_deref() == Ok("true");
-    if !ci && !on_path("simpleFoam") {
-        println!("cargo:rustc-cfg=openfoam_missing");
-        // Installing OpenFOAM later (e.g. apt-get) changes a PATH directory
-        // without changing PATH: look again then.
-        if let Some(paths) = std::env::var_os("PATH") {
-            let mut seen = std::collections::HashSet::new();
-            for d in std::env::split_paths(&paths).filter(|d| d.is_dir()) {
-                if seen.insert(d.clone()) {
-                    println!("cargo:rerun-if-changed={}", d.display());
-                }
-            }
-        }
-    }
 }

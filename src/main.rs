@@ -21,13 +21,16 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run one case and write its results into a directory.
+    #[command(override_usage = "sootpath run <CASE> --out <DIR> [OPTIONS]\n       \
+                                sootpath run --resume <DIR> [--threads N] [--force] [--quiet]")]
     Run {
-        /// The case file (TOML; see cases/paper/baseline.toml).
+        /// The case file (TOML; see cases/paper/baseline.toml). Required, unless --resume.
         #[arg(required_unless_present = "resume")]
         case: Option<PathBuf>,
-        /// Output directory; refused if it exists and is not empty, unless --force.
-        /// With run.checkpoint_interval_s > 0, checkpoints go to DIR.checkpoint.json.
-        #[arg(long, required_unless_present = "resume")]
+        /// Output directory; required, unless --resume. Refused if it exists and is not
+        /// empty, unless --force. With run.checkpoint_interval_s > 0, checkpoints go to
+        /// DIR.checkpoint.json.
+        #[arg(long, value_name = "DIR", required_unless_present = "resume")]
         out: Option<PathBuf>,
         /// Continue the interrupted run of output directory DIR from its last
         /// checkpoint (DIR.checkpoint.json) to the results an uninterrupted run gives.
@@ -111,7 +114,8 @@ enum Command {
         #[arg(long)]
         particle: Option<u32>,
         /// Prefix of the files written (default: DIR/story_<id>): <prefix>_story.csv,
-        /// _lineage.csv, _growth_paths.csv, _trajectories.csv, _trajectories.vtp.
+        /// _lineage.csv, _growth_paths.csv, the figure _story.svg and _story.png, and
+        /// from the re-run _trajectories.csv and _trajectories.vtp.
         #[arg(long, value_name = "FILE_PREFIX")]
         out: Option<PathBuf>,
         /// Threads of the re-run (results do not depend on it; default: all cores).
@@ -260,9 +264,35 @@ fn run(
         interrupt: Some(&interrupt),
         checkpoint: case.checkpoint_every().map(|_| checkpoint.as_path()),
     };
-    let result =
-        sootpath::run::run(&case, &control).map_err(|e| format!("{}: {e}", case_path.display()))?;
+    let result = sootpath::run::run(&case, &control).map_err(|e| {
+        resume_hint(
+            format!("{}: {e}", case_path.display()),
+            &interrupt,
+            &checkpoint,
+            out,
+        )
+    })?;
     finish_run(out, &result, force, quiet, &checkpoint)
+}
+
+/// An interrupted run's error, with the command that continues it where a
+/// checkpoint was kept, or how to make the next one resumable.
+fn resume_hint(message: String, interrupt: &AtomicBool, checkpoint: &Path, out: &Path) -> String {
+    if !interrupt.load(Ordering::SeqCst) {
+        return message;
+    }
+    if checkpoint.is_file() {
+        format!(
+            "{message}; continue it with `sootpath run --resume {}`",
+            out.display()
+        )
+    } else {
+        format!(
+            "{message}; no checkpoint was kept (run.checkpoint_interval_s > 0 keeps one, so that \
+             `sootpath run --resume {}` can continue)",
+            out.display()
+        )
+    }
 }
 
 /// Where the checkpoints of a run into `out` go: `out.checkpoint.json`.
@@ -293,8 +323,14 @@ fn resume_run(dir: &Path, threads: Option<usize>, force: bool, quiet: bool) -> R
         interrupt: Some(&interrupt),
         checkpoint: case.checkpoint_every().map(|_| checkpoint.as_path()),
     };
-    let result = sootpath::run::resume(saved, &control)
-        .map_err(|e| format!("{}: {e}", checkpoint.display()))?;
+    let result = sootpath::run::resume(saved, &control).map_err(|e| {
+        resume_hint(
+            format!("{}: {e}", checkpoint.display()),
+            &interrupt,
+            &checkpoint,
+            dir,
+        )
+    })?;
     finish_run(dir, &result, force, quiet, &checkpoint)
 }
 
@@ -528,7 +564,12 @@ fn story_command(
     let trajectories = if no_trajectories {
         None
     } else {
-        Some(story::trace(&run, &s, all_threads(threads)?)?)
+        Some(story::trace(&run, &s, all_threads(threads)?).map_err(|e| {
+            format!(
+                "{e}; the trajectories need an exact re-run of the recorded case: \
+                     `--no-trajectories` writes the story and its figure without it"
+            )
+        })?)
     };
     let prefix = out.unwrap_or_else(|| dir.join(format!("story_{}", s.history.id)));
     let mut files = story::write_story(&s, &prefix)?;
@@ -564,6 +605,48 @@ fn plot_command(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The OpenFOAM sample of `sootpath turbulence`, one `key value` line per
+/// entry (nested entries as `outer.inner`), instead of one raw JSON line.
+fn openfoam_lines(v: &serde_json::Value, prefix: &str) {
+    use serde_json::Value;
+    let Value::Object(fields) = v else {
+        return;
+    };
+    // Its warnings are the run's, printed as such below.
+    for (k, v) in fields.iter().filter(|(k, _)| k.as_str() != "warnings") {
+        let key = format!("{prefix}{k}");
+        match v {
+            // A value read from a file, with where it came from.
+            Value::Object(o) if o.contains_key("value") && o.contains_key("source") => {
+                say!(
+                    "  {key:<26}{} (from {})",
+                    plain(&o["value"]),
+                    plain(&o["source"])
+                )
+            }
+            Value::Object(_) => openfoam_lines(v, &format!("{key}.")),
+            _ => say!("  {key:<26}{}", plain(v)),
+        }
+    }
+}
+
+/// A JSON value as text: strings without quotes, arrays as `[a, b, c]`.
+fn plain(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Array(a) => {
+            format!("[{}]", a.iter().map(plain).collect::<Vec<_>>().join(", "))
+        }
+        // Short numbers as they are (2, 357, 0.0412), long ones to 6 figures.
+        serde_json::Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() && format!("{x}").len() > 8 => format!("{x:.5e}"),
+            Some(x) => format!("{x}"),
+            None => n.to_string(),
+        },
+        other => other.to_string(),
+    }
+}
+
 fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), String> {
     let case_data = load(case, set)?;
     let origin = case.map_or("built-in baseline".into(), |p| p.display().to_string());
@@ -582,7 +665,8 @@ fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), Str
     }
     say!("source                      {}", t.source);
     if let Some(of) = &t.openfoam {
-        say!("openfoam sample             {of}");
+        say!("openfoam sample:");
+        openfoam_lines(of, "");
     }
     say!("gas temperature             {:.2} K", g.temperature_k);
     say!("gas density                 {:.5} kg/m^3", g.density_kg_m3);

@@ -111,6 +111,7 @@ pub fn resolve_turbulence(
                     s.export.display()
                 ));
             }
+            warnings.extend(s.warnings.iter().cloned());
             warnings.extend(solved_elsewhere(case, &s));
             let mut turb =
                 Turbulence::from_k_epsilon("openfoam", s.k_m2_s2, s.epsilon_m2_s3, gas, c_t, re);
@@ -146,7 +147,15 @@ fn solved_elsewhere(case: &Case, s: &crate::input::openfoam::OpenFoamTurbulence)
             &s.temperature_k,
         ),
     ] {
-        let Some(e) = export_value else { continue };
+        let Some(e) = export_value else {
+            out.push(format!(
+                "the OpenFOAM export {} does not say at what {what} it was solved (no result.json beside it \
+                 with it, and no field to take it from): the check that its flow is at this run's {key} = \
+                 {run_value} {unit} was skipped",
+                s.export.display()
+            ));
+            continue;
+        };
         let rel = e.value / run_value - 1.0;
         if rel.is_nan() || rel.abs() > EXPORT_MISMATCH {
             out.push(format!(

@@ -402,9 +402,10 @@ fn sample_outside_zero_one_is_refused() {
 }
 
 #[test]
-fn sample_outside_an_annular_mesh_is_refused() {
-    // Shift every point by +0.03 m in y: the mesh then spans r = 0.03 .. 0.09 m
-    // about the x axis, so the axis (r/R = 0) lies outside it.
+fn a_wedge_moved_off_the_axis_is_refused() {
+    // Shift every point by +0.03 m in y: the wedge then spans r = 0.03 .. 0.09 m
+    // about the x axis and fills a small part of that annulus: not a pipe
+    // about x, for any sample.
     let (_d, p) = edited_ascii_vtu(|t| {
         let at = t.find("Name='Points'").unwrap();
         let start = at + t[at..].find('>').unwrap() + 1;
@@ -419,11 +420,11 @@ fn sample_outside_an_annular_mesh_is_refused() {
             .collect();
         format!("{}\n{}\n{}", &t[..start], shifted.join(" "), &t[end..])
     });
-    let e = read_turbulence(&p, &SampleSpec::Radial { r_over_r: 0.0 }).unwrap_err();
-    assert!(matches!(e, OpenFoamError::OutsideMesh { .. }), "{e:?}");
-    assert!(e.to_string().contains("outside the mesh"), "{e}");
-    // a position inside the annulus still samples
-    assert!(read_turbulence(&p, &SampleSpec::Radial { r_over_r: 0.8 }).is_ok());
+    for r_over_r in [0.0, 0.8] {
+        let e = read_turbulence(&p, &SampleSpec::Radial { r_over_r }).unwrap_err();
+        assert!(matches!(e, OpenFoamError::BadMesh { .. }), "{e:?}");
+        assert!(e.to_string().contains("not a pipe about the x axis"), "{e}");
+    }
 }
 
 #[test]
@@ -488,20 +489,25 @@ fn on_path(program: &str) -> bool {
 }
 
 /// The whole chain: OpenFOAM run -> result.json checks -> sootpath run with the
-/// openfoam turbulence source. Needs OpenFOAM (v1912) installed; in CI it must be.
-/// build.rs sets `openfoam_missing` when simpleFoam was not on PATH at build
-/// time (never under CI=true), so the test then shows as ignored in the summary.
+/// openfoam turbulence source. Needs OpenFOAM (v1912) installed; under CI=true
+/// it must be. Whether it is, is asked here when the test runs (not at build
+/// time, which would make every change of PATH rebuild the crate): without
+/// simpleFoam on PATH, and not under CI, the test says on stderr (past the
+/// harness's capture) that it checked nothing, and passes.
 #[test]
-#[cfg_attr(
-    openfoam_missing,
-    ignore = "needs OpenFOAM (simpleFoam not on PATH when built); CI=true runs it"
-)]
 fn openfoam_chain() {
     if !on_path("simpleFoam") {
         if std::env::var("CI").as_deref() == Ok("true") {
             panic!("OpenFOAM (simpleFoam) is not on PATH, and CI=true requires the OpenFOAM chain test to run");
         }
-        panic!("OpenFOAM (simpleFoam) is not on PATH: install it, or rebuild so that this test is marked ignored");
+        // Written to stderr directly, not by eprintln!, which the harness
+        // captures and shows only for failures: the skip must be seen.
+        let _ = std::io::Write::write_all(
+            &mut std::io::stderr(),
+            b"SKIPPED openfoam_chain: OpenFOAM (simpleFoam) is not on PATH, so the OpenFOAM chain was \
+              not checked; install OpenFOAM v1912 (apt-get install openfoam) to run it\n",
+        );
+        return;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tmp = tempfile::tempdir().unwrap();
@@ -855,9 +861,22 @@ fn run_warns_about_an_export_of_another_flow() {
     let w: Vec<&String> = r
         .warnings
         .iter()
-        .filter(|w| w.contains("OpenFOAM export"))
+        .filter(|w| w.contains("OpenFOAM export") && w.contains("was solved at a"))
         .collect();
     assert_eq!(w.len(), 1, "{:?}", r.warnings);
+    // Nothing there says its temperature or whether it converged: both
+    // checks are said to be skipped.
+    for skipped in [
+        "at what temperature it was solved",
+        "the check that its flow is at this run's gas.temperature_k = 293.15 K was skipped",
+        "whether its solver converged was not checked",
+    ] {
+        assert!(
+            r.warnings.iter().any(|w| w.contains(skipped)),
+            "{skipped}: {:?}",
+            r.warnings
+        );
+    }
     assert!(
         w[0].contains("sum U_x V / sum V") && w[0].contains("internal.vtu"),
         "{}",
@@ -867,4 +886,191 @@ fn run_warns_about_an_export_of_another_flow() {
     let rec = r.turbulence.openfoam.as_ref().unwrap();
     assert_eq!(rec["export"].as_str().unwrap(), vtm.display().to_string());
     assert!(rec["bulk_velocity_m_s"]["value"].as_f64().unwrap() > 1.98);
+}
+
+/// A legacy ascii export of hexahedra on the grid `xs` x `ys` x `zs` with
+/// cell fields k, epsilon and U (`u(centre)`).
+fn legacy_hex_export(
+    path: &Path,
+    xs: &[f64],
+    ys: &[f64],
+    zs: &[f64],
+    u: impl Fn([f64; 3]) -> [f64; 3],
+) {
+    let (nx, ny, nz) = (xs.len(), ys.len(), zs.len());
+    let id = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+    let mut text = format!(
+        "# vtk DataFile Version 2.0\nsynthetic\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS {} float\n",
+        nx * ny * nz
+    );
+    for &z in zs {
+        for &y in ys {
+            for &x in xs {
+                text += &format!("{x} {y} {z}\n");
+            }
+        }
+    }
+    let mut cells = Vec::new();
+    let mut centres = Vec::new();
+    for k in 0..nz - 1 {
+        for j in 0..ny - 1 {
+            for i in 0..nx - 1 {
+                cells.push([
+                    id(i, j, k),
+                    id(i + 1, j, k),
+                    id(i + 1, j + 1, k),
+                    id(i, j + 1, k),
+                    id(i, j, k + 1),
+                    id(i + 1, j, k + 1),
+                    id(i + 1, j + 1, k + 1),
+                    id(i, j + 1, k + 1),
+                ]);
+                centres.push([
+                    0.5 * (xs[i] + xs[i + 1]),
+                    0.5 * (ys[j] + ys[j + 1]),
+                    0.5 * (zs[k] + zs[k + 1]),
+                ]);
+            }
+        }
+    }
+    let n = cells.len();
+    text += &format!("CELLS {n} {}\n", 9 * n);
+    for c in &cells {
+        text += &format!("8 {}\n", c.map(|p| p.to_string()).join(" "));
+    }
+    text += &format!("CELL_TYPES {n}\n{}\n", vec!["12"; n].join("\n"));
+    text += &format!("CELL_DATA {n}\nFIELD FieldData 3\nk 1 {n} float\n");
+    text += &format!("{}\nepsilon 1 {n} float\n", vec!["0.01"; n].join(" "));
+    text += &format!("{}\nU 3 {n} float\n", vec!["0.03"; n].join(" "));
+    for c in &centres {
+        text += &format!("{}\n", u(*c).map(|v| v.to_string()).join(" "));
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// A backward-facing step (a channel 50 mm high, one cell deep, with
+/// reverse flow behind the step) is not the pipe about x the reader assumes:
+/// refused, saying why, as is the real pipe turned about another axis.
+#[test]
+fn an_export_that_is_not_a_pipe_about_x_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let step = tmp.path().join("step.vtk");
+    let xs: Vec<f64> = (0..=12).map(|i| 0.025 * i as f64).collect();
+    let ys: Vec<f64> = (0..=5).map(|j| 0.01 * j as f64).collect();
+    legacy_hex_export(&step, &xs, &ys, &[0.0, 0.01], |c| {
+        let recirculating = c[0] < 0.1 && c[1] < 0.02;
+        [if recirculating { -0.3 } else { 2.0 }, 0.1, 0.0]
+    });
+    for sample in [SampleSpec::Average, SampleSpec::Radial { r_over_r: 0.0 }] {
+        let e = read_turbulence(&step, &sample).unwrap_err();
+        let m = e.to_string();
+        assert!(matches!(e, OpenFoamError::BadMesh { .. }), "{e:?}");
+        assert!(
+            m.contains("step.vtk")
+                && m.contains("not a pipe about the x axis")
+                && m.contains("times that"),
+            "{m}"
+        );
+    }
+    // The real 5-degree wedge, its x and y coordinates swapped: a pipe about y.
+    let real = std::fs::read_to_string(only_file(
+        &data().join("pipe_v2_T293.15/legacy-ascii"),
+        "vtk",
+    ))
+    .unwrap();
+    let (head, rest) = real.split_at(real.find("POINTS").unwrap());
+    let (points, tail) = rest.split_at(rest.find("CELLS").unwrap());
+    let mut lines = points.lines();
+    let mut turned = format!("{}{}\n", head, lines.next().unwrap());
+    let numbers: Vec<&str> = lines.flat_map(|l| l.split_whitespace()).collect();
+    for p in numbers.chunks(3) {
+        turned += &format!("{} {} {}\n", p[1], p[0], p[2]);
+    }
+    let about_y = tmp.path().join("about_y.vtk");
+    std::fs::write(&about_y, format!("{turned}{tail}")).unwrap();
+    let m = read_turbulence(&about_y, &SampleSpec::Average)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("not a pipe about the x axis") && m.contains("fit a pipe about the y axis"),
+        "{m}"
+    );
+    // The same file unturned is accepted.
+    let same = tmp.path().join("same.vtk");
+    std::fs::write(&same, &real).unwrap();
+    read_turbulence(&same, &SampleSpec::Average).unwrap();
+}
+
+/// A pipe whose flow is not along x, or whose solver log shows it stopped
+/// unconverged, is read with warnings saying so; a converged log is quoted.
+#[test]
+fn unconverged_or_cross_flowing_exports_are_warned_about() {
+    let tmp = tempfile::tempdir().unwrap();
+    let real = std::fs::read_to_string(only_file(
+        &data().join("pipe_v2_T293.15/legacy-ascii"),
+        "vtk",
+    ))
+    .unwrap();
+    let case = tmp.path().join("case");
+    std::fs::create_dir_all(case.join("VTK")).unwrap();
+    let export = case.join("VTK/pipe_357.vtk");
+    std::fs::write(&export, &real).unwrap();
+    let solving = |p: f64, k: f64| {
+        format!(
+            "Time = 1000\n\nsmoothSolver:  Solving for Ux, Initial residual = 1e-05, Final residual = 1e-07, No Iterations 2\n\
+             GAMG:  Solving for p, Initial residual = {p}, Final residual = 1e-05, No Iterations 3\n\
+             smoothSolver:  Solving for k, Initial residual = {k}, Final residual = 1e-06, No Iterations 2\n"
+        )
+    };
+    // Stopped at endTime with p's residual still high.
+    std::fs::write(
+        case.join("log.simpleFoam"),
+        format!("{}{}End\n", solving(0.5, 0.1), solving(0.02, 1e-4)),
+    )
+    .unwrap();
+    let t = read_turbulence(&export, &SampleSpec::Average).unwrap();
+    assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+    assert!(
+        t.warnings[0].contains("stopped unconverged")
+            && t.warnings[0].contains("of p is 2e-2")
+            && t.warnings[0].contains("log.simpleFoam"),
+        "{}",
+        t.warnings[0]
+    );
+    // A converged run says so and is not warned about.
+    std::fs::write(
+        case.join("log.simpleFoam"),
+        format!(
+            "{}\nSIMPLE solution converged in 357 iterations\n",
+            solving(1e-7, 1e-8)
+        ),
+    )
+    .unwrap();
+    let t = read_turbulence(&export, &SampleSpec::Average).unwrap();
+    assert!(t.warnings.is_empty(), "{:?}", t.warnings);
+    assert!(t
+        .convergence
+        .unwrap()
+        .contains("SIMPLE solution converged in 357 iterations"));
+    // A swirl as strong as the bulk flow: U = (U_x, U_x, 0).
+    let (head, rest) = real.split_at(real.find("U 3 22 float").unwrap());
+    let mut lines = rest.lines();
+    let mut swirl = format!("{head}{}\n", lines.next().unwrap());
+    let numbers: Vec<&str> = lines
+        .by_ref()
+        .flat_map(|l| l.split_whitespace())
+        .take(66)
+        .collect();
+    for u in numbers.chunks(3) {
+        swirl += &format!("{} {} 0\n", u[0], u[0]);
+    }
+    swirl.extend(lines.map(|l| format!("{l}\n")));
+    std::fs::write(&export, swirl).unwrap();
+    let t = read_turbulence(&export, &SampleSpec::Average).unwrap();
+    assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+    assert!(
+        t.warnings[0].contains("rms cross flow"),
+        "{}",
+        t.warnings[0]
+    );
 }

@@ -308,3 +308,146 @@ fn timeseries_reports_the_particle_velocity_variance() {
     assert!(e[10] < 0.95 * g[10], "{e:?} vs {g:?}");
     assert!(e.windows(2).skip(1).all(|w| w[1] < w[0]), "{e:?}");
 }
+
+#[test]
+fn help_says_what_run_requires_and_what_story_writes() {
+    let run = String::from_utf8(sootpath(&["run", "--help"]).stdout).unwrap();
+    assert!(
+        run.contains("sootpath run <CASE> --out <DIR>")
+            && run.contains("sootpath run --resume <DIR>"),
+        "{run}"
+    );
+    let story = String::from_utf8(sootpath(&["story", "--help"]).stdout).unwrap();
+    assert!(
+        story.contains("_story.svg") && story.contains("_story.png"),
+        "{story}"
+    );
+}
+
+#[test]
+fn turbulence_prints_the_openfoam_sample_one_entry_a_line() {
+    let export = common::repo("tests/data/openfoam/pipe_v2_T293.15");
+    let o = sootpath(&[
+        "turbulence",
+        "--set",
+        "turbulence.source=openfoam",
+        "--set",
+        &format!("turbulence.file={:?}", export.display().to_string()),
+    ]);
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(o.status.success(), "{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    let at = lines.iter().position(|l| *l == "openfoam sample:").unwrap();
+    let entries: Vec<&str> = lines[at + 1..]
+        .iter()
+        .take_while(|l| l.starts_with("  "))
+        .copied()
+        .collect();
+    assert!(entries.len() >= 10, "{text}");
+    assert!(!text.contains('{') && !text.contains("\":"), "{text}");
+    let k = entries
+        .iter()
+        .find(|l| l.trim_start().starts_with("k_m2_s2"))
+        .unwrap();
+    assert!(k.ends_with("1.50767e-2"), "{k}");
+    assert!(
+        entries
+            .iter()
+            .any(|l| l.contains("temperature_k") && l.contains("293.15 (from ")),
+        "{text}"
+    );
+}
+
+#[test]
+fn story_without_its_openfoam_export_suggests_no_trajectories() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A copy of a committed export, deleted once the run is written.
+    let export = tmp.path().join("pipe");
+    let from = common::repo("tests/data/openfoam/pipe_v2_T293.15");
+    std::fs::create_dir_all(export.join("VTK/pipe_v2_T293.15_357")).unwrap();
+    for f in [
+        "result.json",
+        "VTK/pipe_v2_T293.15_357.vtm",
+        "VTK/pipe_v2_T293.15_357/internal.vtu",
+    ] {
+        std::fs::copy(from.join(f), export.join(f)).unwrap();
+    }
+    let out = tmp.path().join("run");
+    let base = common::repo(BASELINE).display().to_string();
+    let o = sootpath(&[
+        "run",
+        &base,
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "particles.count=3000",
+        "--set",
+        "particles.diameter_m=9e-6",
+        "--set",
+        "collision.hamaker_j=1e-18",
+        "--set",
+        "run.end_time_s=5e-5",
+        "--set",
+        "turbulence.source=openfoam",
+        "--set",
+        &format!("turbulence.file={:?}", export.display().to_string()),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{:?}", stderr_lines(&o));
+    std::fs::remove_dir_all(&export).unwrap();
+    let o = sootpath(&["story", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("turbulence.file") && err.contains("`--no-trajectories` writes the story"),
+        "{err}"
+    );
+    let o = sootpath(&["story", out.to_str().unwrap(), "--no-trajectories"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn an_interrupted_run_names_the_command_that_resumes_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let checkpoint = tmp.path().join("run.checkpoint.json");
+    let base = common::repo(BASELINE).display().to_string();
+    // Long enough to be interrupted after its first checkpoint.
+    let mut child = Command::new(BIN)
+        .args([
+            "run",
+            &base,
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "particles.count=2000",
+            "--set",
+            "run.end_time_s=20",
+            "--set",
+            "run.checkpoint_interval_s=1e-4",
+            "--threads",
+            "1",
+            "--quiet",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !checkpoint.is_file() {
+        assert!(started.elapsed().as_secs() < 60, "no checkpoint written");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: signals the child this test started, by its id.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("interrupted at step")
+            && err.contains(&format!(
+                "continue it with `sootpath run --resume {}`",
+                out.display()
+            )),
+        "{err}"
+    );
+}

@@ -74,6 +74,13 @@ pub struct OpenFoamTurbulence {
     /// Gas temperature the export was solved at, K: from the case's
     /// `result.json`, else the volume average of an exported `T` field.
     pub temperature_k: Option<Sourced>,
+    /// Whether the solution converged, and where that was read (the case's
+    /// `result.json` or the solver's log); `None` where neither is found.
+    pub convergence: Option<String>,
+    /// What makes the export's k and epsilon doubtful for the pipe the run
+    /// assumes (flow not along the axis, a solver that did not converge, no
+    /// way to tell), for the run's warnings.
+    pub warnings: Vec<String>,
 }
 
 /// Everything that can go wrong reading an export. Every message names the file.
@@ -200,6 +207,17 @@ pub fn read_turbulence(path: &Path, sample: &SampleSpec) -> Result<OpenFoamTurbu
     }
 
     let (centres, volumes) = grid.centres_and_volumes(&dataset)?;
+    check_pipe(&dataset, &grid.points, &volumes)?;
+    let mut warnings = flow_along_axis(&dataset, &grid, &volumes)?;
+    let convergence = convergence(&export, &dataset);
+    match &convergence {
+        Ok(c) => {
+            if let Some(w) = &c.problem {
+                warnings.push(w.clone());
+            }
+        }
+        Err(w) => warnings.push(w.clone()),
+    }
 
     let (bulk_velocity_m_s, temperature_k) = solved_conditions(&export, &dataset, &grid, &volumes)?;
     let mut out = OpenFoamTurbulence {
@@ -217,6 +235,8 @@ pub fn read_turbulence(path: &Path, sample: &SampleSpec) -> Result<OpenFoamTurbu
         epsilon_m2_s3: 0.0,
         bulk_velocity_m_s,
         temperature_k,
+        convergence: convergence.ok().map(|c| c.said),
+        warnings,
     };
     match sample {
         SampleSpec::Average => {
@@ -273,6 +293,230 @@ pub fn read_turbulence(path: &Path, sample: &SampleSpec) -> Result<OpenFoamTurbu
         }
     }
     Ok(out)
+}
+
+/// How far a mesh's volume may be from that of the pipe (or wedge of it)
+/// its extent describes: a polygonal full pipe of 16 faces has 0.974 of the
+/// circle's area, a one-cell 5-degree wedge 0.9997 of its sector's.
+const PIPE_VOLUME_TOLERANCE: f64 = 0.1;
+
+/// The mesh's volume over that of the pipe its points span about `axis`
+/// (0, 1, 2 = x, y, z): the sector of the points' angular extent, between
+/// their smallest and largest radius (an export of the outer cells only is
+/// an annulus), over their axial length. 1 for a pipe or wedge about the
+/// axis; a channel, a step or a pipe about another axis is far from it.
+fn pipe_fill(points: &[[f64; 3]], volume: f64, axis: usize) -> f64 {
+    let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+    let r = |p: &[f64; 3]| p[a].hypot(p[b]);
+    let r_max = points.iter().map(r).fold(0.0, f64::max);
+    let r_min = points.iter().map(r).fold(f64::INFINITY, f64::min);
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[axis]), hi.max(p[axis]))
+        });
+    // The angular extent: the full turn less the largest gap between the
+    // angles of the points off the axis.
+    let mut angles: Vec<f64> = points
+        .iter()
+        .filter(|p| r(p) > 1e-6 * r_max)
+        .map(|p| p[b].atan2(p[a]))
+        .collect();
+    angles.sort_by(f64::total_cmp);
+    let tau = std::f64::consts::TAU;
+    let gap = match (angles.first(), angles.last()) {
+        (Some(first), Some(last)) => angles
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(first + tau - last, f64::max),
+        _ => tau,
+    };
+    let span = tau - gap;
+    volume / (0.5 * span * (r_max * r_max - r_min * r_min) * (hi - lo))
+}
+
+/// Refuses a mesh that is not a pipe (or a wedge of one) about the x axis,
+/// which the sample positions r/R and the pipe radius assume: its volume
+/// must be that of the pipe its extent spans. Where another axis fits, the
+/// message says so.
+fn check_pipe(dataset: &Path, points: &[[f64; 3]], volumes: &[f64]) -> Result<()> {
+    let volume: f64 = volumes.iter().sum();
+    let fill = pipe_fill(points, volume, 0);
+    if (fill - 1.0).abs() <= PIPE_VOLUME_TOLERANCE {
+        return Ok(());
+    }
+    let other = [(1, "y"), (2, "z")]
+        .into_iter()
+        .find(|&(axis, _)| (pipe_fill(points, volume, axis) - 1.0).abs() <= PIPE_VOLUME_TOLERANCE)
+        .map_or(String::new(), |(_, name)| {
+            format!(
+                "; it does fit a pipe about the {name} axis: the reader takes the pipe's axis to be x \
+                 (as cases/openfoam solves it), so rotate the case"
+            )
+        });
+    Err(OpenFoamError::BadMesh {
+        path: dataset.to_path_buf(),
+        problem: format!(
+            "not a pipe about the x axis: the cells' volume is {fill:.3} times that of the pipe (or wedge) \
+             the mesh spans about x (expected 1 within {PIPE_VOLUME_TOLERANCE}), so it is a channel, a step \
+             or another geometry, whose k and epsilon at r/R or averaged are not those of the pipe flow the \
+             run assumes (docs/model.md section 2){other}"
+        ),
+    })
+}
+
+/// Volume share of reverse flow, and rms cross flow over the bulk velocity,
+/// beyond which an export is warned about as not a developed pipe flow.
+const REVERSE_FLOW_SHARE: f64 = 0.01;
+const CROSS_FLOW_RATIO: f64 = 0.05;
+
+/// Warnings where the exported U is not a developed flow along x: reverse
+/// flow (a recirculation) in more than 1 % of the volume, or an rms cross
+/// flow above 5 % of the bulk velocity. Nothing without a U field.
+fn flow_along_axis(dataset: &Path, grid: &Grid, volumes: &[f64]) -> Result<Vec<String>> {
+    if !grid.cell_data.contains_key("U") {
+        return Ok(Vec::new());
+    }
+    let u = grid.field(dataset, "U", 3)?;
+    let total: f64 = volumes.iter().sum();
+    let (mut bulk, mut reverse, mut cross2) = (0.0, 0.0, 0.0);
+    for (u, v) in u.chunks_exact(3).zip(volumes) {
+        bulk += u[0] * v;
+        if u[0] <= 0.0 {
+            reverse += v;
+        }
+        cross2 += (u[1] * u[1] + u[2] * u[2]) * v;
+    }
+    let (bulk, reverse, cross) = (bulk / total, reverse / total, (cross2 / total).sqrt());
+    let mut out = Vec::new();
+    if reverse > REVERSE_FLOW_SHARE {
+        out.push(format!(
+            "OpenFOAM export {}: U_x <= 0 in {:.1} % of the volume: a recirculation, not the developed pipe \
+             flow along x the reader assumes; its k and epsilon may not be the pipe's",
+            dataset.display(),
+            100.0 * reverse
+        ));
+    }
+    if bulk > 0.0 && cross > CROSS_FLOW_RATIO * bulk {
+        out.push(format!(
+            "OpenFOAM export {}: rms cross flow (U_y, U_z) is {:.3} of the bulk velocity {bulk:.4} m/s: \
+             not the developed pipe flow along x the reader assumes",
+            dataset.display(),
+            cross / bulk
+        ));
+    }
+    Ok(out)
+}
+
+/// Whether the solver converged, in words, with a warning where it did not.
+struct Convergence {
+    said: String,
+    problem: Option<String>,
+}
+
+/// Largest final initial residual of a SIMPLE run that stopped without
+/// meeting its residualControl, beyond which it is warned about.
+const RESIDUAL_LIMIT: f64 = 1e-3;
+
+/// Convergence of the export's run: `result.json`'s `converged` (written by
+/// cases/openfoam/run.sh), else the solver's log (`log.simpleFoam`, or
+/// `log`, beside the export or in the case folder above its `VTK/`): its
+/// "SIMPLE solution converged" line, or its last initial residuals. Err:
+/// why it could not be told.
+fn convergence(export: &Path, dataset: &Path) -> std::result::Result<Convergence, String> {
+    if let Some(rj) = result_json_near(export, dataset) {
+        let json: Option<serde_json::Value> = std::fs::read(&rj)
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok());
+        if let Some(c) = json
+            .as_ref()
+            .and_then(|j| j.get("converged"))
+            .and_then(|c| c.as_bool())
+        {
+            let said = format!("{}: converged = {c}", rj.display());
+            let problem = (!c).then(|| {
+                format!(
+                    "OpenFOAM export {}: the solver did not converge ({}); its k and epsilon are not a \
+                     steady solution",
+                    export.display(),
+                    said
+                )
+            });
+            return Ok(Convergence { said, problem });
+        }
+    }
+    let log = [export, dataset]
+        .iter()
+        .flat_map(|p| p.ancestors().skip(1).take(3))
+        .flat_map(|d| [d.join("log.simpleFoam"), d.join("log")])
+        .find(|p| p.is_file());
+    let Some(log) = log else {
+        return Err(format!(
+            "OpenFOAM export {}: whether its solver converged was not checked: no result.json with \
+             `converged` and no solver log (log.simpleFoam) beside it or in its case folder",
+            export.display()
+        ));
+    };
+    let text = std::fs::read_to_string(&log).map_err(|e| {
+        format!(
+            "OpenFOAM export {}: whether its solver converged was not checked: cannot read {}: {e}",
+            export.display(),
+            log.display()
+        )
+    })?;
+    if let Some(line) = text
+        .lines()
+        .rev()
+        .find(|l| l.contains("solution converged in"))
+    {
+        return Ok(Convergence {
+            said: format!("{}: {}", log.display(), line.trim()),
+            problem: None,
+        });
+    }
+    // The last initial residual of each field solved.
+    let mut last: Vec<(String, f64)> = Vec::new();
+    for l in text.lines() {
+        let (Some(f), Some(r)) = (l.find("Solving for "), l.find("Initial residual = ")) else {
+            continue;
+        };
+        let field = l[f + 12..]
+            .split(',')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_string();
+        let value = l[r + 19..]
+            .split(',')
+            .next()
+            .and_then(|v| v.trim().parse::<f64>().ok());
+        if let Some(v) = value {
+            match last.iter_mut().find(|(name, _)| *name == field) {
+                Some(e) => e.1 = v,
+                None => last.push((field, v)),
+            }
+        }
+    }
+    let Some((field, worst)) = last.iter().cloned().max_by(|a, b| a.1.total_cmp(&b.1)) else {
+        return Err(format!(
+            "OpenFOAM export {}: whether its solver converged was not checked: {} has no residuals",
+            export.display(),
+            log.display()
+        ));
+    };
+    let said = format!(
+        "{}: no convergence line; last initial residuals up to {worst:e} ({field})",
+        log.display()
+    );
+    let problem = (worst > RESIDUAL_LIMIT).then(|| {
+        format!(
+            "OpenFOAM export {}: the solver stopped unconverged: the last initial residual of {field} is \
+             {worst:e} (> {RESIDUAL_LIMIT:e}) in {}; its k and epsilon are not a steady solution",
+            export.display(),
+            log.display()
+        )
+    });
+    Ok(Convergence { said, problem })
 }
 
 /// The unstructured grid of an export, in f64.

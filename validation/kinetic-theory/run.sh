@@ -48,7 +48,8 @@ for phi in ("0.005", "0.03"):
         rows.append(f"| {mode} | {phi} | {g0:.4f} | {count} | {measured:.4e} | {theory:.4e} | {ratio:.4f} | {tol:.4f} | {'PASS' if ok else 'FAIL'} |")
 commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip() or "unknown"
 table = "\n".join(rows)
-stamp = f"Measured by `validation/kinetic-theory/run.sh --update` on {datetime.date.today()} at commit {commit}:"
+how = "validation/kinetic-theory/run.sh --update" if update else "validation/kinetic-theory/run.sh"
+stamp = f"Measured by `{how}` on {datetime.date.today()} at commit {commit}:"
 print(stamp); print(); print(table)
 if update:
     path = "validation/kinetic-theory/README.md"
