@@ -413,7 +413,7 @@ fn an_interrupted_run_names_the_command_that_resumes_it() {
     let checkpoint = tmp.path().join("run.checkpoint.json");
     let base = common::repo(BASELINE).display().to_string();
     // Long enough to be interrupted after its first checkpoint.
-    let mut child = Command::new(BIN)
+    let child = Command::new(BIN)
         .args([
             "run",
             &base,
