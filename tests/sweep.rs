@@ -422,6 +422,14 @@ x = "gas.velocity_m_s"
         contains("N_pi = 3000") && contains("T = 20 °C") && contains("d_pi = 5 μm"),
         "{t:?}"
     );
+    // ... what made its cases: the model, the detection and the overrides.
+    assert!(contains("langevin motion, trajectory detection"), "{t:?}");
+    assert!(
+        contains("set = [particles.count=400,")
+            && contains("collision.hamaker_j=1e-30 --set particles.count=3000")
+            && contains("from the command line"),
+        "{t:?}"
+    );
     // A log x axis over 0.15-3 m/s has labelled ticks at 0.2, 0.5, 1 and 2.
     for tick in ["0.2", "0.5", "1", "2"] {
         assert!(has(tick), "x tick {tick}: {t:?}");

@@ -7,3 +7,4 @@ pub mod run_plot;
 pub mod story;
 pub mod story_plot;
 pub mod sweep;
+pub mod text;

@@ -13,6 +13,7 @@
 use crate::study::sweep::{
     point_stats, FigureKind, FigureSpec, PointStats, Row, Status, Sweep, SweepMode,
 };
+use crate::study::text::Kerned;
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -766,15 +767,16 @@ where
         let grey = RGBColor(170, 170, 170);
         if let Style::Steps(wd) = reference.style {
             // Filled, so that it reads as the background the series is compared with.
-            let outline = step_path(&reference.points, wd, &xa, &ya);
-            chart.draw_series(std::iter::once(Polygon::new(
-                outline.clone(),
-                grey.mix(0.35).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(PathElement::new(
-                outline,
-                grey.stroke_width(line_w),
-            )))?;
+            for outline in step_paths(&reference.points, wd, &xa, &ya) {
+                chart.draw_series(std::iter::once(Polygon::new(
+                    outline.clone(),
+                    grey.mix(0.35).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    outline,
+                    grey.stroke_width(line_w),
+                )))?;
+            }
         }
     }
     for s in &p.series {
@@ -800,10 +802,12 @@ where
                 }
             }
             Style::Steps(wd) => {
-                chart.draw_series(std::iter::once(PathElement::new(
-                    step_path(&s.points, wd, &xa, &ya),
-                    c.stroke_width(line_w + 1),
-                )))?;
+                for outline in step_paths(&s.points, wd, &xa, &ya) {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        outline,
+                        c.stroke_width(line_w + 1),
+                    )))?;
+                }
             }
             Style::Scatter => {}
         }
@@ -927,29 +931,43 @@ where
 
 /// The outline of a histogram over bins of width `w` centred on the points;
 /// an empty bin (zero count on a log axis) drops to the axis floor.
-fn step_path(points: &[Pt], w: f64, xa: &Axis, ya: &Axis) -> Vec<(f64, f64)> {
-    let y = |q: &Pt| ya.at(q.y).unwrap_or(ya.lo).max(ya.lo);
-    let mut path = Vec::new();
+/// The outlines of a histogram of bins of width `w`, one per run of
+/// adjacent non-empty bins, each rising from the axis and falling back to
+/// it: empty bins (missing, or zero on a log axis) are not drawn, so that
+/// they do not run as a line along the bottom of the plot.
+fn step_paths(points: &[Pt], w: f64, xa: &Axis, ya: &Axis) -> Vec<Vec<(f64, f64)>> {
+    let mut paths: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut path: Vec<(f64, f64)> = Vec::new();
     let mut last_hi = f64::NAN;
+    let close = |path: &mut Vec<(f64, f64)>, paths: &mut Vec<Vec<(f64, f64)>>, at: f64| {
+        if !path.is_empty() {
+            path.push((at, ya.lo));
+            paths.push(std::mem::take(path));
+        }
+    };
     for q in points {
-        let (Some(a), Some(b)) = (xa.at(q.x - w / 2.0), xa.at(q.x + w / 2.0)) else {
+        let (Some(a), Some(b), Some(y)) = (
+            xa.at(q.x - w / 2.0),
+            xa.at(q.x + w / 2.0),
+            ya.at(q.y).filter(|_| !(ya.log && q.y <= 0.0)),
+        ) else {
+            close(&mut path, &mut paths, last_hi);
             continue;
         };
-        // A gap between bins is an empty bin.
+        let y = y.max(ya.lo);
+        // A gap between bins is an empty bin: the outline ends there.
         if last_hi.is_finite() && (a - last_hi).abs() > 1e-9 * (a.abs() + 1.0) {
-            path.push((last_hi, ya.lo));
-            path.push((a, ya.lo));
-        } else if !last_hi.is_finite() {
+            close(&mut path, &mut paths, last_hi);
+        }
+        if path.is_empty() {
             path.push((a, ya.lo));
         }
-        path.push((a, y(q)));
-        path.push((b, y(q)));
+        path.push((a, y));
+        path.push((b, y));
         last_hi = b;
     }
-    if last_hi.is_finite() {
-        path.push((last_hi, ya.lo));
-    }
-    path
+    close(&mut path, &mut paths, last_hi);
+    paths
 }
 
 fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Res
@@ -984,8 +1002,11 @@ pub fn render(stem: &Path, fig: &Figure) -> Result<Vec<PathBuf>, String> {
     let png = stem.with_extension("png");
     draw_figure(SVGBackend::new(&svg, size).into_drawing_area(), fig)
         .map_err(|e| format!("cannot draw {}: {e}", svg.display()))?;
-    draw_figure(BitMapBackend::new(&png, size).into_drawing_area(), fig)
-        .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
+    draw_figure(
+        Kerned(BitMapBackend::new(&png, size)).into_drawing_area(),
+        fig,
+    )
+    .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
     Ok(vec![svg, png])
 }
 
@@ -1048,7 +1069,6 @@ pub fn fixed_values(sweep: &Sweep, f: &FigureSpec) -> Vec<String> {
         "particles.count",
         "gas.velocity_m_s",
         "gas.temperature_k",
-        "collision.detection",
     ] {
         if f.x.as_deref() == Some(key) || f.series.as_deref() == Some(key) {
             continue;
@@ -1064,12 +1084,95 @@ pub fn fixed_values(sweep: &Sweep, f: &FigureSpec) -> Vec<String> {
                 None => continue,
             },
         };
-        if key == "collision.detection" && value.as_str() == Some("trajectory") {
-            continue;
-        }
         out.push(key_name(key).value(&value));
     }
     out
+}
+
+/// What made a figure's cases beyond its fixed values, for its title: the
+/// motion model and the detection mode (where the sweep does not vary
+/// them: rates differ by orders of magnitude between models), and every key
+/// linked to a varied one, with the range it was moved over.
+pub fn made_with(sweep: &Sweep, f: &FigureSpec) -> Vec<String> {
+    let Some(case) = sweep
+        .cases
+        .first()
+        .and_then(|c| serde_json::to_value(&c.case).ok())
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (key, what) in [
+        ("motion.model", "motion"),
+        ("collision.detection", "detection"),
+    ] {
+        let varied = sweep.key_index(key).is_some() || f.series.as_deref() == Some(key);
+        if let (false, Some(v)) = (varied, crate::study::sweep::json_at(&case, key)) {
+            out.push(format!("{} {what}", crate::study::sweep::cell(v)));
+        }
+    }
+    for (i, key) in sweep.keys.iter().enumerate().skip(sweep.varied) {
+        let name = key_name(key);
+        let shown: Vec<f64> = sweep
+            .cases
+            .iter()
+            .filter_map(|c| c.values[i].as_f64())
+            .map(|x| x * name.scale + name.offset)
+            .collect();
+        let (lo, hi) = shown
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+        let who = if name.symbol.is_empty() {
+            name.name.clone()
+        } else {
+            name.symbol.clone()
+        };
+        let unit = if name.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", name.unit)
+        };
+        if lo.is_finite() && lo < hi {
+            out.push(format!(
+                "{who} linked, {} → {}{unit}",
+                number(lo),
+                number(hi)
+            ));
+        } else {
+            out.push(format!("{who} linked"));
+        }
+    }
+    out
+}
+
+/// The caption line naming the overrides every case of a sweep ran with:
+/// the file's `set`, then the command line's `--set`.
+fn overrides_line(sweep: &Sweep) -> String {
+    let base = sweep
+        .spec
+        .base
+        .file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    let mut parts = Vec::new();
+    if !sweep.spec.set.is_empty() {
+        parts.push(format!(
+            "set = [{}] from the sweep file",
+            sweep.spec.set.join(", ")
+        ));
+    }
+    if !sweep.extra_set.is_empty() {
+        parts.push(format!(
+            "--set {} from the command line",
+            sweep.extra_set.join(" --set ")
+        ));
+    }
+    if parts.is_empty() {
+        format!("Cases: {base} with the varied keys only (no overrides).")
+    } else {
+        format!("Cases: {base} with {}.", parts.join(" and "))
+    }
 }
 
 fn title(sweep: &Sweep, f: &FigureSpec, default: &str, extra: &str) -> String {
@@ -1079,12 +1182,16 @@ fn title(sweep: &Sweep, f: &FigureSpec, default: &str, extra: &str) -> String {
         f.title.clone()
     };
     let fixed = fixed_values(sweep, f);
+    let made = made_with(sweep, f);
     let mut parts = Vec::new();
     if !extra.is_empty() {
         parts.push(extra.to_string());
     }
     if !fixed.is_empty() {
         parts.push(fixed.join(", "));
+    }
+    if !made.is_empty() {
+        parts.push(made.join(", "));
     }
     if parts.is_empty() {
         head
@@ -1324,9 +1431,16 @@ pub fn size_figure(
         })
         .collect();
     entries.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Points of different initial particle numbers are compared as shares
+    // of their initial number: absolute counts would differ by N_pi alone.
+    let initial = |p: &PointStats| sweep.cases[p.first_case].case.particles.count() as f64;
+    let normalise = entries
+        .iter()
+        .any(|e| initial(e.2) != initial(entries[0].2));
     let mut series = Vec::new();
     let (mut t_end, mut width) = (f64::NAN, f64::NAN);
     for (k, (_, label, p)) in entries.iter().enumerate() {
+        let per = if normalise { 1.0 / initial(p) } else { 1.0 };
         let mut bins: BTreeMap<i64, Vec<f64>> = BTreeMap::new();
         let runs: Vec<&Row> = rows
             .iter()
@@ -1337,7 +1451,7 @@ pub fn size_figure(
             (t_end, width) = (t, w);
             for (b, n) in dist {
                 let v = bins.entry(b).or_insert_with(|| vec![0.0; runs.len()]);
-                v[j] = n;
+                v[j] = n * per;
             }
         }
         series.push(Series {
@@ -1363,7 +1477,11 @@ pub fn size_figure(
         "size".into()
     };
     let x_label = "diameter d (μm)";
-    let y_label = format!("particles per {bin} bin");
+    let y_label = if normalise {
+        format!("particles per {bin} bin / N_pi")
+    } else {
+        format!("particles per {bin} bin")
+    };
     let when = if t_end.is_finite() {
         format!("at t = {} s", number(t_end))
     } else {
@@ -1535,7 +1653,7 @@ pub fn draw_figures(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<Vec<PathB
     let mut files = Vec::new();
     for f in &sweep.spec.figures {
         let stem = dir.join(&f.name);
-        let fig = match f.kind {
+        let mut fig = match f.kind {
             FigureKind::Frequencies => frequencies_figure(sweep, &stats, f),
             FigureKind::SizeDistribution => size_figure(sweep, rows, &stats, f, out)?,
             FigureKind::Stokes => {
@@ -1553,6 +1671,7 @@ pub fn draw_figures(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<Vec<PathB
                 fig
             }
         };
+        fig.caption.push(overrides_line(sweep));
         files.extend(render(&stem, &fig)?);
     }
     Ok(files)

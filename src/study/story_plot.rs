@@ -8,6 +8,7 @@
 use crate::lineage::Fate;
 use crate::study::plot::{colour, framed_chart, pt, register_font, Axis, FrameStyle, FONT};
 use crate::study::story::{Story, Trajectories};
+use crate::study::text::Kerned;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -389,7 +390,7 @@ pub fn draw_story(
     )
     .map_err(|e| format!("cannot draw {}: {e}", svg.display()))?;
     draw(
-        BitMapBackend::new(&png, px).into_drawing_area(),
+        Kerned(BitMapBackend::new(&png, px)).into_drawing_area(),
         story,
         t,
         size,

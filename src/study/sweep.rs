@@ -182,6 +182,9 @@ pub struct Sweep {
     pub varied: usize,
     /// The base case's value of every key.
     pub base_values: Vec<serde_json::Value>,
+    /// The command line's `--set` overrides, applied to every case after the
+    /// file's `set` (the figures name both).
+    pub extra_set: Vec<String>,
     pub cases: Vec<SweepCase>,
 }
 
@@ -562,6 +565,7 @@ impl Sweep {
             keys,
             varied,
             base_values,
+            extra_set: extra_set.to_vec(),
             cases,
         };
         sweep.check_figures()?;

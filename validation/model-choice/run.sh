@@ -4,7 +4,8 @@
 #   (a) independent `langevin` + `trajectory` detection (the paper's implied assumption),
 #   (b) `correlated` + `trajectory`,
 #   (c) `langevin` + `stochastic` + collision.partner_correlation = "sommerfeld",
-# then the table model_choice.md and the SVG figures from every run's summary.json.
+# then the table model_choice.md and the SVG figures (with PNG copies where
+# rsvg-convert is installed) from every run's summary.json.
 # Usage: validation/model-choice/run.sh [--update] [OUT_DIR]
 #   (from anywhere; default OUT_DIR out/model-choice). Seeds per point:
 #   REPLICATES_A, REPLICATES_B, REPLICATES_C (defaults 2, 10, 2: (b) has a few

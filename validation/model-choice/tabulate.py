@@ -10,6 +10,8 @@ import csv
 import json
 import math
 import os
+import shutil
+import subprocess
 import sys
 
 MODELS = [
@@ -316,6 +318,23 @@ def main():
     w("![size_distribution_baseline](figures/size_distribution_baseline.svg)")
     with open(os.path.join(out, "model_choice.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
+    png_copies(figs)
+
+
+def png_copies(figs):
+    """A PNG beside every SVG figure, as the other figures of the project
+    have: rasterised by rsvg-convert (Debian's librsvg2-bin) at 2x, where it
+    is installed; otherwise say so, and the SVGs stand alone."""
+    tool = shutil.which("rsvg-convert")
+    svgs = sorted(f for f in os.listdir(figs) if f.endswith(".svg"))
+    if tool is None:
+        print("tabulate.py: rsvg-convert not found (apt-get install librsvg2-bin): "
+              "the figures are written as SVG only", file=sys.stderr)
+        return
+    for name in svgs:
+        svg = os.path.join(figs, name)
+        subprocess.run([tool, "--zoom", "2", "--background-color", "white",
+                        "--output", svg[:-4] + ".png", svg], check=True)
 
 
 if __name__ == "__main__":
