@@ -495,6 +495,12 @@ fn log_axes_have_every_decade_and_labelled_minor_ticks_when_short() {
     let a = Axis::new(-13.2, -11.8, true);
     assert_eq!(a.label(-13.0 + 2f64.log10()), "2×10⁻¹³");
     assert_eq!(a.label(-12.0), "10⁻¹²");
+    // A linear axis of large numbers: each tick in its own power of ten,
+    // so 1e5 reads 10⁵ (not 10×10⁴).
+    let a = Axis::new(1e4, 1e5, false);
+    assert_eq!(a.label(2e4), "2×10⁴");
+    assert_eq!(a.label(1e5), "10⁵");
+    assert_eq!(sootpath::study::plot::superscript("-0.613"), "⁻⁰·⁶¹³");
 }
 
 #[test]

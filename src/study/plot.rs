@@ -209,25 +209,6 @@ fn sci_trim(t: &str) -> String {
     }
 }
 
-fn superscript(n: i32) -> String {
-    n.to_string()
-        .chars()
-        .map(|c| match c {
-            '-' => '⁻',
-            '0' => '⁰',
-            '1' => '¹',
-            '2' => '²',
-            '3' => '³',
-            '4' => '⁴',
-            '5' => '⁵',
-            '6' => '⁶',
-            '7' => '⁷',
-            '8' => '⁸',
-            _ => '⁹',
-        })
-        .collect()
-}
-
 // ---------------------------------------------------------------------------
 // Axes.
 
@@ -365,12 +346,17 @@ impl Axis {
             let step = linear_ticks(self.lo, self.hi).1;
             let big = self.lo.abs().max(self.hi.abs());
             if big >= 1e5 || (big < 1e-2 && big > 0.0) {
-                let e = step.log10().floor() as i32;
+                // Each tick in its own power of ten, so that the last of
+                // 2e4 ... 1e5 reads 10⁵, not 10×10⁴.
+                if t == 0.0 {
+                    return "0".into();
+                }
+                let e = (t.abs().log10() + 1e-9).floor() as i32;
                 let m = t / 10f64.powi(e);
-                return if t == 0.0 {
-                    "0".into()
+                return if (m - 1.0).abs() < 1e-9 {
+                    format!("10{}", superscript(&e.to_string()))
                 } else {
-                    format!("{}×10{}", number(m), superscript(e))
+                    format!("{}×10{}", number(m), superscript(&e.to_string()))
                 };
             }
             let decimals = (-step.log10().floor()).max(0.0) as usize;
@@ -384,9 +370,9 @@ impl Axis {
         if self.lo >= -2.0 - 1e-9 && self.hi < 4.0 {
             number(v)
         } else if m == 1 {
-            format!("10{}", superscript(e))
+            format!("10{}", superscript(&e.to_string()))
         } else {
-            format!("{m}×10{}", superscript(e))
+            format!("{m}×10{}", superscript(&e.to_string()))
         }
     }
 
@@ -727,16 +713,20 @@ where
     // The legend goes beside the plot, in a column as wide as its longest entry.
     let legend: Vec<&Series> = p.series.iter().filter(|s| !s.label.is_empty()).collect();
     let legend_font = px(9.0);
+    // The legend is as wide as its longest label set in the font (a guess
+    // per character left a quarter of the figure empty), plus its sample.
+    let legend_style = TextStyle::from((FONT, legend_font).into_font());
     let longest = legend
         .iter()
-        .map(|s| s.label.chars().count())
+        .filter_map(|s| area.estimate_text_size(&s.label, &legend_style).ok())
+        .map(|(w, _)| w)
         .max()
         .unwrap_or(0);
     let (w, _) = area.dim_in_pixel();
     let legend_w = if legend.is_empty() {
         0
     } else {
-        ((longest as f64 * 0.58 * legend_font + px(34.0)) as u32).min(w * 2 / 5)
+        (longest + px(40.0) as u32).min(w * 2 / 5)
     };
     let (plot_area, legend_area) = area.split_horizontally(w - legend_w);
     let (xa, ya) = p.axes();
@@ -1560,6 +1550,29 @@ pub fn fit_curve(a: f64, b: f64, lo: f64, hi: f64) -> Vec<(f64, f64)> {
     pts
 }
 
+/// `text` in Unicode superscripts (digits, sign, point as a raised dot),
+/// which DejaVu Sans has: "-0.613" becomes "⁻⁰·⁶¹³".
+pub fn superscript(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            '9' => '⁹',
+            '-' => '⁻',
+            '+' => '⁺',
+            '.' => '·',
+            other => other,
+        })
+        .collect()
+}
+
 /// f_a/f_c against Stk (eq. 12) over all points, grouped by the key each point
 /// varies (one-at-a-time) or by `series`, with the power-law fit of all of them.
 pub fn stokes_figure(
@@ -1587,7 +1600,11 @@ pub fn stokes_figure(
             laminar: p.laminar,
             ..Pt::pooled(x, p.pooled("f_a_over_f_c"))
         };
-        all.push((x, pt.y));
+        // Laminar points are drawn, not fitted: their k-epsilon turbulence is
+        // used outside its range.
+        if !pt.laminar {
+            all.push((x, pt.y));
+        }
         groups.entry(label).or_default().push(pt);
         used.push(p);
     }
@@ -1606,6 +1623,9 @@ pub fn stokes_figure(
             marker: k,
         })
         .collect();
+    // The base case last, so that the points varied from it, which sit at
+    // the same Stk, do not hide it.
+    panel.series.sort_by_key(|s| s.label == "base case");
     if let Some((a, b, r2, _)) = fit {
         let xs: Vec<f64> = all
             .iter()
@@ -1615,7 +1635,11 @@ pub fn stokes_figure(
         let lo = xs.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         panel.series.push(Series {
-            label: format!("fit: f_a/f_c = {a:.3} Stk^{b:.3} (r² = {r2:.2})"),
+            label: format!(
+                "fit: f_a/f_c = {} Stk{} (r² = {r2:.2})",
+                number(crate::output::rates::significant(a, 3)),
+                superscript(&format!("{:.3}", b))
+            ),
             points: fit_curve(a, b, lo, hi)
                 .into_iter()
                 .map(|(x, y)| Pt::new(x, y, f64::NAN))
@@ -1635,7 +1659,7 @@ pub fn stokes_figure(
     );
     if fit.is_some() {
         fig.caption.push(
-            "Dashed: least-squares power law in log-log over all points, drawn where 0 < f_a/f_c ≤ 1."
+            "Dashed: least-squares power law in log-log over all points but the laminar ones, drawn where 0 < f_a/f_c ≤ 1."
                 .into(),
         );
     }
@@ -1675,4 +1699,31 @@ pub fn draw_figures(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<Vec<PathB
         files.extend(render(&stem, &fig)?);
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_bins_are_not_drawn_along_a_log_axis() {
+        let w = 0.1e-6;
+        // Two adjacent bins, a zero, a gap of missing bins, one more bin.
+        let pts: Vec<Pt> = [(5.0, 10.0), (5.1, 20.0), (5.2, 0.0), (6.2, 3.0)]
+            .iter()
+            .map(|&(d, n)| Pt::new(d * 1e-6, n, f64::NAN))
+            .collect();
+        let xa = Axis::new(4.9e-6, 6.4e-6, false);
+        let ya = Axis::new(0.0, 2.0, true);
+        let paths = step_paths(&pts, w, &xa, &ya);
+        assert_eq!(paths.len(), 2, "{paths:?}");
+        // Each outline rises from the axis and falls back to it once: no
+        // stretch runs along the bottom.
+        for p in &paths {
+            let on_floor = p.iter().filter(|q| q.1 == ya.lo).count();
+            assert_eq!(on_floor, 2, "{p:?}");
+        }
+        assert_eq!(paths[0].len(), 6);
+        assert_eq!(paths[1].len(), 4);
+    }
 }
