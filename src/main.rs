@@ -22,13 +22,16 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run one case and write its results into a directory.
+    #[command(override_usage = "sootpath run <CASE> --out <DIR> [OPTIONS]\n       \
+                                sootpath run --resume <DIR> [--threads N] [--force] [--quiet]")]
     Run {
-        /// The case file (TOML; see cases/paper/baseline.toml).
+        /// The case file (TOML; see cases/paper/baseline.toml). Required, unless --resume.
         #[arg(required_unless_present = "resume")]
         case: Option<PathBuf>,
-        /// Output directory; refused if it exists and is not empty, unless --force.
-        /// With run.checkpoint_interval_s > 0, checkpoints go to DIR.checkpoint.json.
-        #[arg(long, required_unless_present = "resume")]
+        /// Output directory; required, unless --resume. Refused if it exists and is not
+        /// empty, unless --force. With run.checkpoint_interval_s > 0, checkpoints go to
+        /// DIR.checkpoint.json.
+        #[arg(long, value_name = "DIR", required_unless_present = "resume")]
         out: Option<PathBuf>,
         /// Continue the interrupted run of output directory DIR from its last
         /// checkpoint (DIR.checkpoint.json) to the results an uninterrupted run gives.
@@ -48,7 +51,7 @@ enum Command {
         /// Replace a non-empty output directory.
         #[arg(long)]
         force: bool,
-        /// No progress bar.
+        /// No progress bar and no info notes: only warnings, errors and the final line.
         #[arg(long)]
         quiet: bool,
     },
@@ -136,7 +139,8 @@ enum Command {
         #[arg(long)]
         particle: Option<u32>,
         /// Prefix of the files written (default: DIR/story_<id>): <prefix>_story.csv,
-        /// _lineage.csv, _growth_paths.csv, _trajectories.csv, _trajectories.vtp.
+        /// _lineage.csv, _growth_paths.csv, the figure _story.svg and _story.png, and
+        /// from the re-run _trajectories.csv and _trajectories.vtp.
         #[arg(long, value_name = "FILE_PREFIX")]
         out: Option<PathBuf>,
         /// Threads of the re-run (results do not depend on it; default: all cores).
@@ -314,8 +318,29 @@ fn run(
         force,
         progress,
         Some(&interrupt),
-    )?;
+    )
+    .map_err(|e| resume_hint(e, &interrupt, &checkpoint_path(out), out))?;
     finish_run(out, &result, force, quiet, &checkpoint_path(out))
+}
+
+/// An interrupted run's error, with the command that continues it where a
+/// checkpoint was kept, or how to make the next one resumable.
+fn resume_hint(message: String, interrupt: &AtomicBool, checkpoint: &Path, out: &Path) -> String {
+    if !interrupt.load(Ordering::SeqCst) {
+        return message;
+    }
+    if checkpoint.is_file() {
+        format!(
+            "{message}; continue it with `sootpath run --resume {}`",
+            out.display()
+        )
+    } else {
+        format!(
+            "{message}; no checkpoint was kept (run.checkpoint_interval_s > 0 keeps one, so that \
+             `sootpath run --resume {}` can continue)",
+            out.display()
+        )
+    }
 }
 
 /// `sootpath run --resume DIR`: the run continues from DIR.checkpoint.json.
@@ -341,8 +366,14 @@ fn resume_run(dir: &Path, threads: Option<usize>, force: bool, quiet: bool) -> R
         interrupt: Some(&interrupt),
         checkpoint: case.checkpoint_every().map(|_| checkpoint.as_path()),
     };
-    let result = sootpath::run::resume(saved, &control)
-        .map_err(|e| format!("{}: {e}", checkpoint.display()))?;
+    let result = sootpath::run::resume(saved, &control).map_err(|e| {
+        resume_hint(
+            format!("{}: {e}", checkpoint.display()),
+            &interrupt,
+            &checkpoint,
+            dir,
+        )
+    })?;
     finish_run(dir, &result, force, quiet, &checkpoint)
 }
 
@@ -354,52 +385,65 @@ fn finish_run(
     quiet: bool,
     checkpoint: &Path,
 ) -> Result<(), String> {
-    for n in &result.resolved.notes {
-        eprintln!("info: {n}");
+    if !quiet {
+        for n in &result.resolved.notes {
+            eprintln!("info: {n}");
+        }
     }
     for w in &result.resolved.warnings {
         eprintln!("warning: {w}");
     }
     sootpath::commands::finish_run(out, result, force, checkpoint)?;
-    if !quiet {
-        let s = sootpath::output::run_dir::summary(result);
-        let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-        // A count or frequency with its 95 % interval, as summary.json has them.
-        let count = |k: &str| {
-            let ci = &s["counts"][format!("{k}_ci95")];
-            format!("{} [{:.1}, {:.1}]", s["counts"][k], f(&ci[0]), f(&ci[1]))
-        };
-        let ci = |k: &str, show: fn(f64) -> String| {
-            let v = &s["frequencies"][format!("{k}_ci95")];
-            format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
-        };
-        let stopped = if s["run"]["stopped_by"] == "run.stop_at_collisions" {
-            format!(
-                " (stopped by run.stop_at_collisions at t = {:.4e} s)",
-                f(&s["run"]["end_time_s"])
+    let s = sootpath::output::run_dir::summary(result);
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    // A count or frequency with its 95 % interval, as summary.json has them.
+    let count = |k: &str| {
+        let ci = &s["counts"][format!("{k}_ci95")];
+        format!("{} [{:.1}, {:.1}]", s["counts"][k], f(&ci[0]), f(&ci[1]))
+    };
+    let ci = |k: &str, show: fn(f64) -> String| {
+        let v = &s["frequencies"][format!("{k}_ci95")];
+        format!("[{}, {}]", show(f(&v[0])), show(f(&v[1])))
+    };
+    let stopped = if s["run"]["stopped_by"] == "run.stop_at_collisions" {
+        format!(
+            " (stopped by run.stop_at_collisions at t = {:.4e} s)",
+            f(&s["run"]["end_time_s"])
+        )
+    } else {
+        String::new()
+    };
+    // The reminder of summary.json's motion.note, short: a langevin rate is
+    // kinetic theory's, far above what correlated turbulence gives.
+    let model = if s["motion"]["note"].is_string() {
+        format!(
+            "; langevin motion: rates of kinetic theory, {} x Saffman-Turner here (docs/model.md section 9)",
+            sootpath::output::rates::significant(
+                f(&s["theory"]["kinetic_collisions"]) / f(&s["theory"]["saffman_turner_collisions"]),
+                2
             )
-        } else {
-            String::new()
-        };
-        eprintln!(
-            "{} steps{stopped}, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} {} /m^3/s, \
-             f_a/f_c {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}",
-            s["run"]["steps"],
-            count("collisions"),
-            count("agglomerations"),
-            count("friction_collisions"),
-            f(&s["frequencies"]["f_c_per_m3_s"]),
-            ci("f_c_per_m3_s", |v| format!("{v:.3e}")),
-            match s["frequencies"]["f_a_over_f_c"].as_f64() {
-                Some(r) => format!("= {r:.4} {}", ci("f_a_over_f_c", |v| format!("{v:.3}"))),
-                None => "undefined (no collision)".into(),
-            },
-            f(&s["particles"]["d_min_m"]) * 1e6,
-            f(&s["particles"]["d_max_m"]) * 1e6,
-            result.wall_time_s,
-            out.display()
-        );
-    }
+        )
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "{} steps{stopped}, {} collisions ({} agglomerations, {} friction); f_c = {:.4e} {} /m^3/s, \
+         f_a/f_c {}; 95 % intervals in brackets; d in [{:.3}, {:.3}] um; {:.2} s; results in {}{model}",
+        s["run"]["steps"],
+        count("collisions"),
+        count("agglomerations"),
+        count("friction_collisions"),
+        f(&s["frequencies"]["f_c_per_m3_s"]),
+        ci("f_c_per_m3_s", |v| format!("{v:.3e}")),
+        match s["frequencies"]["f_a_over_f_c"].as_f64() {
+            Some(r) => format!("= {r:.4} {}", ci("f_a_over_f_c", |v| format!("{v:.3}"))),
+            None => "undefined (no collision)".into(),
+        },
+        f(&s["particles"]["d_min_m"]) * 1e6,
+        f(&s["particles"]["d_max_m"]) * 1e6,
+        result.wall_time_s,
+        out.display()
+    );
     Ok(())
 }
 
@@ -502,16 +546,15 @@ fn sweep_command(
             out.display()
         );
     }
-    if !quiet || failed > 0 {
-        eprintln!(
-            "{ok} of {} cases finished, {failed} failed, {pending} pending, {changed} run with other inputs; \
-             tables in {}, {} figure files in {}",
-            tables.rows.len(),
-            out.join("results.csv").display(),
-            figures.len(),
-            out.join("figures").display()
-        );
-    }
+    // The final line, also under --quiet (the help promises it).
+    eprintln!(
+        "{ok} of {} cases finished, {failed} failed, {pending} pending, {changed} run with other inputs; \
+         tables in {}, {} figure files in {}",
+        tables.rows.len(),
+        out.join("results.csv").display(),
+        figures.len(),
+        out.join("figures").display()
+    );
     tables.verdict(&sw, &failed_now)
 }
 
@@ -597,7 +640,12 @@ fn story_command(
     let trajectories = if no_trajectories {
         None
     } else {
-        Some(story::trace(&run, &s, all_threads(threads)?)?)
+        Some(story::trace(&run, &s, all_threads(threads)?).map_err(|e| {
+            format!(
+                "{e}; the trajectories need an exact re-run of the recorded case: \
+                     `--no-trajectories` writes the story and its figure without it"
+            )
+        })?)
     };
     let prefix = out.unwrap_or_else(|| dir.join(format!("story_{}", s.history.id)));
     let mut files = story::write_story(&s, &prefix)?;
@@ -633,6 +681,48 @@ fn plot_command(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The OpenFOAM sample of `sootpath turbulence`, one `key value` line per
+/// entry (nested entries as `outer.inner`), instead of one raw JSON line.
+fn openfoam_lines(v: &serde_json::Value, prefix: &str) {
+    use serde_json::Value;
+    let Value::Object(fields) = v else {
+        return;
+    };
+    // Its warnings are the run's, printed as such below.
+    for (k, v) in fields.iter().filter(|(k, _)| k.as_str() != "warnings") {
+        let key = format!("{prefix}{k}");
+        match v {
+            // A value read from a file, with where it came from.
+            Value::Object(o) if o.contains_key("value") && o.contains_key("source") => {
+                say!(
+                    "  {key:<26}{} (from {})",
+                    plain(&o["value"]),
+                    plain(&o["source"])
+                )
+            }
+            Value::Object(_) => openfoam_lines(v, &format!("{key}.")),
+            _ => say!("  {key:<26}{}", plain(v)),
+        }
+    }
+}
+
+/// A JSON value as text: strings without quotes, arrays as `[a, b, c]`.
+fn plain(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Array(a) => {
+            format!("[{}]", a.iter().map(plain).collect::<Vec<_>>().join(", "))
+        }
+        // Short numbers as they are (2, 357, 0.0412), long ones to 6 figures.
+        serde_json::Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() && format!("{x}").len() > 8 => format!("{x:.5e}"),
+            Some(x) => format!("{x}"),
+            None => n.to_string(),
+        },
+        other => other.to_string(),
+    }
+}
+
 fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), String> {
     let case_data = load(case, set)?;
     let origin = case.map_or("built-in baseline".into(), |p| p.display().to_string());
@@ -648,7 +738,8 @@ fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), Str
     }
     say!("source                      {}", t.source);
     if let Some(of) = &t.openfoam {
-        say!("openfoam sample             {of}");
+        say!("openfoam sample:");
+        openfoam_lines(of, "");
     }
     say!("gas temperature             {:.2} K", g.temperature_k);
     say!("gas density                 {:.5} kg/m^3", g.density_kg_m3);

@@ -16,6 +16,7 @@ use crate::input::config::{
     SizeDistribution, TurbulenceSource,
 };
 use crate::lineage::Lineage;
+use crate::output::csv_text::decimal_multiple;
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::brownian::{diffusivity, fuchs_kernel, transient_factor};
@@ -115,6 +116,7 @@ pub fn resolve_turbulence(
                     s.export.display()
                 ));
             }
+            warnings.extend(s.warnings.iter().cloned());
             warnings.extend(solved_elsewhere(case, &s));
             let mut turb =
                 Turbulence::from_k_epsilon("openfoam", s.k_m2_s2, s.epsilon_m2_s3, gas, c_t, re);
@@ -150,7 +152,15 @@ fn solved_elsewhere(case: &Case, s: &crate::input::openfoam::OpenFoamTurbulence)
             &s.temperature_k,
         ),
     ] {
-        let Some(e) = export_value else { continue };
+        let Some(e) = export_value else {
+            out.push(format!(
+                "the OpenFOAM export {} does not say at what {what} it was solved (no result.json beside it \
+                 with it, and no field to take it from): the check that its flow is at this run's {key} = \
+                 {run_value} {unit} was skipped",
+                s.export.display()
+            ));
+            continue;
+        };
         let rel = e.value / run_value - 1.0;
         if rel.is_nan() || rel.abs() > EXPORT_MISMATCH {
             out.push(format!(
@@ -779,6 +789,11 @@ pub struct Sample {
     pub friction_interval: u64,
     pub mean_diameter_m: f64,
     pub max_diameter_m: f64,
+    /// Variance of the particles' velocities about their mean, per
+    /// component (the mean of the x, y and z variances), m^2/s^2: u'^2 T_L /
+    /// (T_L + tau_p) for `langevin` without collisions; collisions move it
+    /// (docs/model.md section 4).
+    pub particle_velocity_variance_m2_s2: f64,
 }
 
 /// A size distribution: counts in bins of `width` starting at `origin`.
@@ -796,7 +811,7 @@ pub struct ParticleSnapshot {
     pub id: Vec<u32>,
     /// Position wrapped into the box, m.
     pub pos: Vec<[f64; 3]>,
-    /// Velocity relative to the mean flow, m/s.
+    /// Velocity in the frame of the box, m/s (as `Particles::vel`).
     pub vel: Vec<[f64; 3]>,
     pub diameter_m: Vec<f64>,
     /// Fate so far: 0 = untouched (has absorbed nothing yet), 1 = grower.
@@ -843,7 +858,7 @@ impl Snapshotter {
                 .collect();
         self.snapshots.push(ParticleSnapshot {
             step: sim.step,
-            time_s: sim.time,
+            time_s: sim_time(sim),
             id: p.id.clone(),
             pos: p.pos.iter().map(|x| [x.x, x.y, x.z]).collect(),
             vel: p.vel.iter().map(|v| [v.x, v.y, v.z]).collect(),
@@ -1003,6 +1018,12 @@ fn momentum_and_energy(sim: &Simulation) -> (Vec3, f64) {
     (mom, ke)
 }
 
+/// The time of the simulation's step for the files, `step * dt` in decimal
+/// ([`decimal_multiple`]): `0.000075`, not the float product's `0.00007500000000000001`.
+fn sim_time(sim: &Simulation) -> f64 {
+    decimal_multiple(sim.step, sim.settings.dt, 0)
+}
+
 fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
     let mut counts: Vec<u64> = Vec::new();
     for &d in &sim.particles.diameter {
@@ -1013,15 +1034,26 @@ fn snapshot(sim: &Simulation, origin: f64, width: f64) -> SizeSnapshot {
         counts[k] += 1;
     }
     SizeSnapshot {
-        time_s: sim.time,
+        time_s: sim_time(sim),
         counts,
     }
+}
+
+/// The variance of `vel` about its mean, per component (the mean of the
+/// three components' variances), m^2/s^2; 0 for fewer than two particles.
+fn velocity_variance(vel: &[Vec3]) -> f64 {
+    let n = vel.len() as f64;
+    if vel.len() < 2 {
+        return 0.0;
+    }
+    let mean = vel.iter().sum::<Vec3>() / n;
+    vel.iter().map(|v| (v - mean).norm_squared()).sum::<f64>() / (3.0 * (n - 1.0))
 }
 
 fn sample(sim: &Simulation, last: &Counts) -> Sample {
     let c = &sim.counts;
     Sample {
-        time_s: sim.time,
+        time_s: sim_time(sim),
         particles: sim.particles.len(),
         collisions_total: c.collisions,
         agglomerations_total: c.agglomerations,
@@ -1031,6 +1063,7 @@ fn sample(sim: &Simulation, last: &Counts) -> Sample {
         friction_interval: c.friction_collisions - last.friction_collisions,
         mean_diameter_m: sim.mean_diameter(),
         max_diameter_m: sim.particles.diameter.iter().cloned().fold(0.0, f64::max),
+        particle_velocity_variance_m2_s2: velocity_variance(&sim.particles.vel),
     }
 }
 

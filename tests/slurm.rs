@@ -186,24 +186,25 @@ fn log_text(out: &Path, prefix: &str) -> String {
     text
 }
 
-/// build.rs sets `slurm_missing` when sbatch was not on PATH at build time
-/// (never under CI=true), so the test then shows as ignored in the summary.
+/// Needs Slurm (and root); under CI=true it must run. Whether sbatch is on
+/// PATH is asked here when the test runs (not at build time, which would
+/// make every change of PATH rebuild the crate): without it, and not under
+/// CI, the test says on stderr (past the harness's capture) that it checked
+/// nothing, and passes.
 #[test]
-#[cfg_attr(
-    slurm_missing,
-    ignore = "needs Slurm (sbatch not on PATH when built) and root; CI=true runs it"
-)]
 fn a_sweep_through_slurm_matches_a_local_one_and_resubmits_only_missing_cases() {
     if !on_path("sbatch") {
-        panic!(
-            "Slurm (sbatch) is not on PATH{}: apt-get install slurm-wlm munge, or rebuild so \
-             that this test is marked ignored",
-            if std::env::var("CI").as_deref() == Ok("true") {
-                ", and CI=true requires the Slurm test to run"
-            } else {
-                ""
-            }
+        if std::env::var("CI").as_deref() == Ok("true") {
+            panic!("Slurm (sbatch) is not on PATH, and CI=true requires the Slurm test to run");
+        }
+        // Written to stderr directly, not by eprintln!, which the harness
+        // captures and shows only for failures: the skip must be seen.
+        let _ = std::io::Write::write_all(
+            &mut std::io::stderr(),
+            b"SKIPPED slurm: Slurm (sbatch) is not on PATH, so the Slurm sweep was not checked; \
+              apt-get install slurm-wlm munge (as root) to run it\n",
         );
+        return;
     }
     let started = Instant::now();
     run(&mut Command::new(common::repo("tests/slurm/start.sh")));

@@ -422,6 +422,14 @@ x = "gas.velocity_m_s"
         contains("N_pi = 3000") && contains("T = 20 °C") && contains("d_pi = 5 μm"),
         "{t:?}"
     );
+    // ... what made its cases: the model, the detection and the overrides.
+    assert!(contains("langevin motion, trajectory detection"), "{t:?}");
+    assert!(
+        contains("set = [particles.count=400,")
+            && contains("collision.hamaker_j=1e-30 --set particles.count=3000")
+            && contains("from the command line"),
+        "{t:?}"
+    );
     // A log x axis over 0.15-3 m/s has labelled ticks at 0.2, 0.5, 1 and 2.
     for tick in ["0.2", "0.5", "1", "2"] {
         assert!(has(tick), "x tick {tick}: {t:?}");
@@ -487,6 +495,12 @@ fn log_axes_have_every_decade_and_labelled_minor_ticks_when_short() {
     let a = Axis::new(-13.2, -11.8, true);
     assert_eq!(a.label(-13.0 + 2f64.log10()), "2×10⁻¹³");
     assert_eq!(a.label(-12.0), "10⁻¹²");
+    // A linear axis of large numbers: each tick in its own power of ten,
+    // so 1e5 reads 10⁵ (not 10×10⁴).
+    let a = Axis::new(1e4, 1e5, false);
+    assert_eq!(a.label(2e4), "2×10⁴");
+    assert_eq!(a.label(1e5), "10⁵");
+    assert_eq!(sootpath::study::plot::superscript("-0.613"), "⁻⁰·⁶¹³");
 }
 
 #[test]

@@ -8,3 +8,4 @@ pub mod slurm;
 pub mod story;
 pub mod story_plot;
 pub mod sweep;
+pub mod text;

@@ -13,6 +13,7 @@
 use crate::study::sweep::{
     point_stats, FigureKind, FigureSpec, PointStats, Row, Status, Sweep, SweepMode,
 };
+use crate::study::text::Kerned;
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -208,25 +209,6 @@ fn sci_trim(t: &str) -> String {
     }
 }
 
-fn superscript(n: i32) -> String {
-    n.to_string()
-        .chars()
-        .map(|c| match c {
-            '-' => '⁻',
-            '0' => '⁰',
-            '1' => '¹',
-            '2' => '²',
-            '3' => '³',
-            '4' => '⁴',
-            '5' => '⁵',
-            '6' => '⁶',
-            '7' => '⁷',
-            '8' => '⁸',
-            _ => '⁹',
-        })
-        .collect()
-}
-
 // ---------------------------------------------------------------------------
 // Axes.
 
@@ -364,12 +346,17 @@ impl Axis {
             let step = linear_ticks(self.lo, self.hi).1;
             let big = self.lo.abs().max(self.hi.abs());
             if big >= 1e5 || (big < 1e-2 && big > 0.0) {
-                let e = step.log10().floor() as i32;
+                // Each tick in its own power of ten, so that the last of
+                // 2e4 ... 1e5 reads 10⁵, not 10×10⁴.
+                if t == 0.0 {
+                    return "0".into();
+                }
+                let e = (t.abs().log10() + 1e-9).floor() as i32;
                 let m = t / 10f64.powi(e);
-                return if t == 0.0 {
-                    "0".into()
+                return if (m - 1.0).abs() < 1e-9 {
+                    format!("10{}", superscript(&e.to_string()))
                 } else {
-                    format!("{}×10{}", number(m), superscript(e))
+                    format!("{}×10{}", number(m), superscript(&e.to_string()))
                 };
             }
             let decimals = (-step.log10().floor()).max(0.0) as usize;
@@ -383,9 +370,9 @@ impl Axis {
         if self.lo >= -2.0 - 1e-9 && self.hi < 4.0 {
             number(v)
         } else if m == 1 {
-            format!("10{}", superscript(e))
+            format!("10{}", superscript(&e.to_string()))
         } else {
-            format!("{m}×10{}", superscript(e))
+            format!("{m}×10{}", superscript(&e.to_string()))
         }
     }
 
@@ -726,16 +713,20 @@ where
     // The legend goes beside the plot, in a column as wide as its longest entry.
     let legend: Vec<&Series> = p.series.iter().filter(|s| !s.label.is_empty()).collect();
     let legend_font = px(9.0);
+    // The legend is as wide as its longest label set in the font (a guess
+    // per character left a quarter of the figure empty), plus its sample.
+    let legend_style = TextStyle::from((FONT, legend_font).into_font());
     let longest = legend
         .iter()
-        .map(|s| s.label.chars().count())
+        .filter_map(|s| area.estimate_text_size(&s.label, &legend_style).ok())
+        .map(|(w, _)| w)
         .max()
         .unwrap_or(0);
     let (w, _) = area.dim_in_pixel();
     let legend_w = if legend.is_empty() {
         0
     } else {
-        ((longest as f64 * 0.58 * legend_font + px(34.0)) as u32).min(w * 2 / 5)
+        (longest + px(40.0) as u32).min(w * 2 / 5)
     };
     let (plot_area, legend_area) = area.split_horizontally(w - legend_w);
     let (xa, ya) = p.axes();
@@ -766,15 +757,16 @@ where
         let grey = RGBColor(170, 170, 170);
         if let Style::Steps(wd) = reference.style {
             // Filled, so that it reads as the background the series is compared with.
-            let outline = step_path(&reference.points, wd, &xa, &ya);
-            chart.draw_series(std::iter::once(Polygon::new(
-                outline.clone(),
-                grey.mix(0.35).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(PathElement::new(
-                outline,
-                grey.stroke_width(line_w),
-            )))?;
+            for outline in step_paths(&reference.points, wd, &xa, &ya) {
+                chart.draw_series(std::iter::once(Polygon::new(
+                    outline.clone(),
+                    grey.mix(0.35).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    outline,
+                    grey.stroke_width(line_w),
+                )))?;
+            }
         }
     }
     for s in &p.series {
@@ -800,10 +792,12 @@ where
                 }
             }
             Style::Steps(wd) => {
-                chart.draw_series(std::iter::once(PathElement::new(
-                    step_path(&s.points, wd, &xa, &ya),
-                    c.stroke_width(line_w + 1),
-                )))?;
+                for outline in step_paths(&s.points, wd, &xa, &ya) {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        outline,
+                        c.stroke_width(line_w + 1),
+                    )))?;
+                }
             }
             Style::Scatter => {}
         }
@@ -927,29 +921,43 @@ where
 
 /// The outline of a histogram over bins of width `w` centred on the points;
 /// an empty bin (zero count on a log axis) drops to the axis floor.
-fn step_path(points: &[Pt], w: f64, xa: &Axis, ya: &Axis) -> Vec<(f64, f64)> {
-    let y = |q: &Pt| ya.at(q.y).unwrap_or(ya.lo).max(ya.lo);
-    let mut path = Vec::new();
+/// The outlines of a histogram of bins of width `w`, one per run of
+/// adjacent non-empty bins, each rising from the axis and falling back to
+/// it: empty bins (missing, or zero on a log axis) are not drawn, so that
+/// they do not run as a line along the bottom of the plot.
+fn step_paths(points: &[Pt], w: f64, xa: &Axis, ya: &Axis) -> Vec<Vec<(f64, f64)>> {
+    let mut paths: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut path: Vec<(f64, f64)> = Vec::new();
     let mut last_hi = f64::NAN;
+    let close = |path: &mut Vec<(f64, f64)>, paths: &mut Vec<Vec<(f64, f64)>>, at: f64| {
+        if !path.is_empty() {
+            path.push((at, ya.lo));
+            paths.push(std::mem::take(path));
+        }
+    };
     for q in points {
-        let (Some(a), Some(b)) = (xa.at(q.x - w / 2.0), xa.at(q.x + w / 2.0)) else {
+        let (Some(a), Some(b), Some(y)) = (
+            xa.at(q.x - w / 2.0),
+            xa.at(q.x + w / 2.0),
+            ya.at(q.y).filter(|_| !(ya.log && q.y <= 0.0)),
+        ) else {
+            close(&mut path, &mut paths, last_hi);
             continue;
         };
-        // A gap between bins is an empty bin.
+        let y = y.max(ya.lo);
+        // A gap between bins is an empty bin: the outline ends there.
         if last_hi.is_finite() && (a - last_hi).abs() > 1e-9 * (a.abs() + 1.0) {
-            path.push((last_hi, ya.lo));
-            path.push((a, ya.lo));
-        } else if !last_hi.is_finite() {
+            close(&mut path, &mut paths, last_hi);
+        }
+        if path.is_empty() {
             path.push((a, ya.lo));
         }
-        path.push((a, y(q)));
-        path.push((b, y(q)));
+        path.push((a, y));
+        path.push((b, y));
         last_hi = b;
     }
-    if last_hi.is_finite() {
-        path.push((last_hi, ya.lo));
-    }
-    path
+    close(&mut path, &mut paths, last_hi);
+    paths
 }
 
 fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Res
@@ -984,8 +992,11 @@ pub fn render(stem: &Path, fig: &Figure) -> Result<Vec<PathBuf>, String> {
     let png = stem.with_extension("png");
     draw_figure(SVGBackend::new(&svg, size).into_drawing_area(), fig)
         .map_err(|e| format!("cannot draw {}: {e}", svg.display()))?;
-    draw_figure(BitMapBackend::new(&png, size).into_drawing_area(), fig)
-        .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
+    draw_figure(
+        Kerned(BitMapBackend::new(&png, size)).into_drawing_area(),
+        fig,
+    )
+    .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
     Ok(vec![svg, png])
 }
 
@@ -1048,7 +1059,6 @@ pub fn fixed_values(sweep: &Sweep, f: &FigureSpec) -> Vec<String> {
         "particles.count",
         "gas.velocity_m_s",
         "gas.temperature_k",
-        "collision.detection",
     ] {
         if f.x.as_deref() == Some(key) || f.series.as_deref() == Some(key) {
             continue;
@@ -1064,12 +1074,95 @@ pub fn fixed_values(sweep: &Sweep, f: &FigureSpec) -> Vec<String> {
                 None => continue,
             },
         };
-        if key == "collision.detection" && value.as_str() == Some("trajectory") {
-            continue;
-        }
         out.push(key_name(key).value(&value));
     }
     out
+}
+
+/// What made a figure's cases beyond its fixed values, for its title: the
+/// motion model and the detection mode (where the sweep does not vary
+/// them: rates differ by orders of magnitude between models), and every key
+/// linked to a varied one, with the range it was moved over.
+pub fn made_with(sweep: &Sweep, f: &FigureSpec) -> Vec<String> {
+    let Some(case) = sweep
+        .cases
+        .first()
+        .and_then(|c| serde_json::to_value(&c.case).ok())
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (key, what) in [
+        ("motion.model", "motion"),
+        ("collision.detection", "detection"),
+    ] {
+        let varied = sweep.key_index(key).is_some() || f.series.as_deref() == Some(key);
+        if let (false, Some(v)) = (varied, crate::study::sweep::json_at(&case, key)) {
+            out.push(format!("{} {what}", crate::study::sweep::cell(v)));
+        }
+    }
+    for (i, key) in sweep.keys.iter().enumerate().skip(sweep.varied) {
+        let name = key_name(key);
+        let shown: Vec<f64> = sweep
+            .cases
+            .iter()
+            .filter_map(|c| c.values[i].as_f64())
+            .map(|x| x * name.scale + name.offset)
+            .collect();
+        let (lo, hi) = shown
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+        let who = if name.symbol.is_empty() {
+            name.name.clone()
+        } else {
+            name.symbol.clone()
+        };
+        let unit = if name.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", name.unit)
+        };
+        if lo.is_finite() && lo < hi {
+            out.push(format!(
+                "{who} linked, {} → {}{unit}",
+                number(lo),
+                number(hi)
+            ));
+        } else {
+            out.push(format!("{who} linked"));
+        }
+    }
+    out
+}
+
+/// The caption line naming the overrides every case of a sweep ran with:
+/// the file's `set`, then the command line's `--set`.
+fn overrides_line(sweep: &Sweep) -> String {
+    let base = sweep
+        .spec
+        .base
+        .file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    let mut parts = Vec::new();
+    if !sweep.spec.set.is_empty() {
+        parts.push(format!(
+            "set = [{}] from the sweep file",
+            sweep.spec.set.join(", ")
+        ));
+    }
+    if !sweep.extra_set.is_empty() {
+        parts.push(format!(
+            "--set {} from the command line",
+            sweep.extra_set.join(" --set ")
+        ));
+    }
+    if parts.is_empty() {
+        format!("Cases: {base} with the varied keys only (no overrides).")
+    } else {
+        format!("Cases: {base} with {}.", parts.join(" and "))
+    }
 }
 
 fn title(sweep: &Sweep, f: &FigureSpec, default: &str, extra: &str) -> String {
@@ -1079,12 +1172,16 @@ fn title(sweep: &Sweep, f: &FigureSpec, default: &str, extra: &str) -> String {
         f.title.clone()
     };
     let fixed = fixed_values(sweep, f);
+    let made = made_with(sweep, f);
     let mut parts = Vec::new();
     if !extra.is_empty() {
         parts.push(extra.to_string());
     }
     if !fixed.is_empty() {
         parts.push(fixed.join(", "));
+    }
+    if !made.is_empty() {
+        parts.push(made.join(", "));
     }
     if parts.is_empty() {
         head
@@ -1324,9 +1421,16 @@ pub fn size_figure(
         })
         .collect();
     entries.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Points of different initial particle numbers are compared as shares
+    // of their initial number: absolute counts would differ by N_pi alone.
+    let initial = |p: &PointStats| sweep.cases[p.first_case].case.particles.count() as f64;
+    let normalise = entries
+        .iter()
+        .any(|e| initial(e.2) != initial(entries[0].2));
     let mut series = Vec::new();
     let (mut t_end, mut width) = (f64::NAN, f64::NAN);
     for (k, (_, label, p)) in entries.iter().enumerate() {
+        let per = if normalise { 1.0 / initial(p) } else { 1.0 };
         let mut bins: BTreeMap<i64, Vec<f64>> = BTreeMap::new();
         let runs: Vec<&Row> = rows
             .iter()
@@ -1337,7 +1441,7 @@ pub fn size_figure(
             (t_end, width) = (t, w);
             for (b, n) in dist {
                 let v = bins.entry(b).or_insert_with(|| vec![0.0; runs.len()]);
-                v[j] = n;
+                v[j] = n * per;
             }
         }
         series.push(Series {
@@ -1363,7 +1467,11 @@ pub fn size_figure(
         "size".into()
     };
     let x_label = "diameter d (μm)";
-    let y_label = format!("particles per {bin} bin");
+    let y_label = if normalise {
+        format!("particles per {bin} bin / N_pi")
+    } else {
+        format!("particles per {bin} bin")
+    };
     let when = if t_end.is_finite() {
         format!("at t = {} s", number(t_end))
     } else {
@@ -1442,6 +1550,29 @@ pub fn fit_curve(a: f64, b: f64, lo: f64, hi: f64) -> Vec<(f64, f64)> {
     pts
 }
 
+/// `text` in Unicode superscripts (digits, sign, point as a raised dot),
+/// which DejaVu Sans has: "-0.613" becomes "⁻⁰·⁶¹³".
+pub fn superscript(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            '9' => '⁹',
+            '-' => '⁻',
+            '+' => '⁺',
+            '.' => '·',
+            other => other,
+        })
+        .collect()
+}
+
 /// f_a/f_c against Stk (eq. 12) over all points, grouped by the key each point
 /// varies (one-at-a-time) or by `series`, with the power-law fit of all of them.
 pub fn stokes_figure(
@@ -1469,7 +1600,11 @@ pub fn stokes_figure(
             laminar: p.laminar,
             ..Pt::pooled(x, p.pooled("f_a_over_f_c"))
         };
-        all.push((x, pt.y));
+        // Laminar points are drawn, not fitted: their k-epsilon turbulence is
+        // used outside its range.
+        if !pt.laminar {
+            all.push((x, pt.y));
+        }
         groups.entry(label).or_default().push(pt);
         used.push(p);
     }
@@ -1488,6 +1623,9 @@ pub fn stokes_figure(
             marker: k,
         })
         .collect();
+    // The base case last, so that the points varied from it, which sit at
+    // the same Stk, do not hide it.
+    panel.series.sort_by_key(|s| s.label == "base case");
     if let Some((a, b, r2, _)) = fit {
         let xs: Vec<f64> = all
             .iter()
@@ -1497,7 +1635,11 @@ pub fn stokes_figure(
         let lo = xs.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         panel.series.push(Series {
-            label: format!("fit: f_a/f_c = {a:.3} Stk^{b:.3} (r² = {r2:.2})"),
+            label: format!(
+                "fit: f_a/f_c = {} Stk{} (r² = {r2:.2})",
+                number(crate::output::rates::significant(a, 3)),
+                superscript(&format!("{:.3}", b))
+            ),
             points: fit_curve(a, b, lo, hi)
                 .into_iter()
                 .map(|(x, y)| Pt::new(x, y, f64::NAN))
@@ -1517,7 +1659,7 @@ pub fn stokes_figure(
     );
     if fit.is_some() {
         fig.caption.push(
-            "Dashed: least-squares power law in log-log over all points, drawn where 0 < f_a/f_c ≤ 1."
+            "Dashed: least-squares power law in log-log over all points but the laminar ones, drawn where 0 < f_a/f_c ≤ 1."
                 .into(),
         );
     }
@@ -1535,7 +1677,7 @@ pub fn draw_figures(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<Vec<PathB
     let mut files = Vec::new();
     for f in &sweep.spec.figures {
         let stem = dir.join(&f.name);
-        let fig = match f.kind {
+        let mut fig = match f.kind {
             FigureKind::Frequencies => frequencies_figure(sweep, &stats, f),
             FigureKind::SizeDistribution => size_figure(sweep, rows, &stats, f, out)?,
             FigureKind::Stokes => {
@@ -1553,7 +1695,35 @@ pub fn draw_figures(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<Vec<PathB
                 fig
             }
         };
+        fig.caption.push(overrides_line(sweep));
         files.extend(render(&stem, &fig)?);
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_bins_are_not_drawn_along_a_log_axis() {
+        let w = 0.1e-6;
+        // Two adjacent bins, a zero, a gap of missing bins, one more bin.
+        let pts: Vec<Pt> = [(5.0, 10.0), (5.1, 20.0), (5.2, 0.0), (6.2, 3.0)]
+            .iter()
+            .map(|&(d, n)| Pt::new(d * 1e-6, n, f64::NAN))
+            .collect();
+        let xa = Axis::new(4.9e-6, 6.4e-6, false);
+        let ya = Axis::new(0.0, 2.0, true);
+        let paths = step_paths(&pts, w, &xa, &ya);
+        assert_eq!(paths.len(), 2, "{paths:?}");
+        // Each outline rises from the axis and falls back to it once: no
+        // stretch runs along the bottom.
+        for p in &paths {
+            let on_floor = p.iter().filter(|q| q.1 == ya.lo).count();
+            assert_eq!(on_floor, 2, "{p:?}");
+        }
+        assert_eq!(paths[0].len(), 6);
+        assert_eq!(paths[1].len(), 4);
+    }
 }
