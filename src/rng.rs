@@ -22,6 +22,8 @@ pub enum Purpose {
     Brownian = 9,
     /// Thermal forcing of a merged particle for the rest of its step.
     BrownianAfterMerge = 10,
+    /// The random start of a `dns` spin-up.
+    DnsInitialField = 11,
 }
 
 /// SplitMix64 finaliser: a bijective mix with good avalanche.

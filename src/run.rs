@@ -7,6 +7,7 @@ use crate::fluid::box_acceleration::{
     acceleration_rms, damping_ratio, time_scales, BoxAcceleration, SecondOrder,
 };
 use crate::fluid::correlated::{Correlated, FieldReport, FieldSpec};
+use crate::fluid::dns::{self, Dns, DnsReport};
 use crate::fluid::forces::{Forces, Thermal};
 use crate::fluid::langevin::Langevin;
 use crate::fluid::still::Still;
@@ -185,6 +186,8 @@ pub struct Resolved {
     pub theory: Theory,
     /// `correlated`: what the field of this run is like.
     pub field: Option<FieldReport>,
+    /// `dns`: the achieved field beside the case's k and eps.
+    pub dns: Option<DnsReport>,
     /// What a user may want to know about how the inputs were read (info lines).
     pub notes: Vec<String>,
     pub warnings: Vec<String>,
@@ -484,6 +487,14 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
     let mut warnings = Vec::new();
     let turbulence = resolve_turbulence(case, &gas, &mut notes, &mut warnings)?;
     check_finite(case, &gas, &turbulence)?;
+    let dns_case;
+    let case = match case.motion.model {
+        MotionModel::Dns => {
+            dns_case = dns_edge(case, &turbulence, &mut warnings)?;
+            &dns_case
+        }
+        _ => case,
+    };
     warnings.extend(case.end_time_note());
     if turbulence.laminar {
         warnings.push(format!(
@@ -519,6 +530,7 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
             &mut warnings,
         ))),
         MotionModel::Still => FluidModel::Still(Still { drag }),
+        MotionModel::Dns => FluidModel::Dns(Box::new(dns_model(case, &turbulence, drag)?)),
     };
     let forces = Forces {
         gravity: Vec3::from(case.forces.gravity_m_s2),
@@ -531,6 +543,10 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
     warnings.extend(brownian_step_warning(case, &gas, sizes));
     let field = match &motion {
         FluidModel::Correlated(c) => Some(c.report()),
+        _ => None,
+    };
+    let dns = match &motion {
+        FluidModel::Dns(d) => Some(d.report),
         _ => None,
     };
     let theory = theory(case, sizes, &turbulence, &gas, &motion);
@@ -621,9 +637,71 @@ fn resolve_sized(case: &Case, sizes: &[f64]) -> Result<Resolved, RunError> {
         stokes,
         theory,
         field,
+        dns,
         notes,
         warnings,
     })
+}
+
+/// The case with the box edge of its `dns` grid: k_max eta as asked
+/// (docs/dns.md section 6), with a warning when that replaces domain.edge_m.
+fn dns_edge(case: &Case, t: &Turbulence, warnings: &mut Vec<String>) -> Result<Case, RunError> {
+    let d = case.motion.dns.clone().unwrap_or_default();
+    let eta = t.kolmogorov_length_m;
+    let edge = dns::edge_for(d.grid, eta, d.kmax_eta);
+    let mut c = case.clone();
+    if (edge - case.domain.edge_m).abs() > 1e-12 * edge {
+        if case.particles.initial_state.is_some() {
+            return Err(RunError(format!(
+                "key `particles.initial_state`: motion.model = \"dns\" sets the box edge to {edge:e} m ({} grid \
+                 points at k_max eta = {}, eta = {eta:.4e} m), but the file's positions are for domain.edge_m = {:e} m: \
+                 expected a state for the dns box, or domain.edge_m = {edge:e}",
+                d.grid, d.kmax_eta, case.domain.edge_m
+            )));
+        }
+        warnings.push(format!(
+            "motion.model = \"dns\": domain.edge_m = {:e} m is replaced by the box edge {edge:e} m ({:.1} \
+             Kolmogorov lengths: {} grid points at k_max eta = {}, eta = {eta:.4e} m)",
+            case.domain.edge_m,
+            edge / eta,
+            d.grid,
+            d.kmax_eta
+        ));
+    }
+    c.domain.edge_m = edge;
+    Ok(c)
+}
+
+/// The `dns` model: its field read from motion.dns.field_file, or spun up
+/// (and written there when the file is named but absent).
+fn dns_model(case: &Case, t: &Turbulence, drag: Drag) -> Result<Dns, RunError> {
+    let d = case.motion.dns.clone().unwrap_or_default();
+    let setup = dns::Setup {
+        grid: d.grid,
+        edge_m: case.domain.edge_m,
+        nu_m2_s: drag.gas.kinematic_viscosity_m2_s,
+        epsilon_m2_s3: t.epsilon_m2_s3,
+        k_m2_s2: t.k_m2_s2,
+        spin_up_s: d.spin_up_eddy_times * t.k_m2_s2 / t.epsilon_m2_s3,
+        seed: case.run.seed,
+    };
+    let key = |e: String| RunError(format!("key `motion.dns.field_file`: {e}"));
+    let (solver, report) = match &d.field_file {
+        Some(path) if path.exists() => dns::load(path, &setup).map_err(key)?,
+        Some(path) => {
+            let (solver, report) = dns::spin_up(&setup);
+            dns::save(path, &setup, &report, &solver).map_err(key)?;
+            (solver, report)
+        }
+        None => dns::spin_up(&setup),
+    };
+    Ok(Dns::new(
+        solver,
+        report,
+        case.motion.tracer,
+        drag,
+        case.run.dt_s,
+    ))
 }
 
 /// Refuses a gas or turbulence whose derived numbers over- or underflowed
@@ -1065,6 +1143,13 @@ fn run_in_pool(
     // all read the same initial diameters.
     let diameters = initial_diameters(case);
     let resolved = resolve_sized(case, &diameters)?;
+    // `dns` replaced the box edge: the run and its outputs read the new one.
+    let dns_case = resolved.dns.map(|d| {
+        let mut c = case.clone();
+        c.domain.edge_m = d.edge_m;
+        c
+    });
+    let case = dns_case.as_ref().unwrap_or(case);
     let bx = resolved.settings.bx;
     let p = &case.particles;
     let particles = match &p.initial_state {

@@ -3,7 +3,7 @@
 //! (independent Ornstein-Uhlenbeck velocity per particle), `ballistic` (no
 //! fluid: constant velocities), `correlated` (one gradient-matched field in
 //! the box plus the box acceleration of `box_acceleration`), `still` (gas at
-//! rest), the forces beside the fluid (`forces`: gravity, Brownian motion)
+//! rest), `dns` (the Navier-Stokes equations solved in the box), the forces beside the fluid (`forces`: gravity, Brownian motion)
 //! and the exact response of a particle over a step (`path`). May use
 //! `physics` and the crate's foundations (`periodic`, `rng`).
 //!
@@ -15,6 +15,7 @@
 pub mod ballistic;
 pub mod box_acceleration;
 pub mod correlated;
+pub mod dns;
 pub mod forces;
 pub mod langevin;
 pub mod path;
@@ -65,6 +66,7 @@ pub enum FluidModel {
     Ballistic(ballistic::Ballistic),
     Correlated(Box<correlated::Correlated>),
     Still(still::Still),
+    Dns(Box<dns::Dns>),
 }
 
 impl FluidModel {
@@ -73,6 +75,7 @@ impl FluidModel {
     pub fn state(&self) -> Vec<f64> {
         match self {
             FluidModel::Correlated(m) => m.state(),
+            FluidModel::Dns(m) => m.state(),
             _ => Vec::new(),
         }
     }
@@ -81,6 +84,7 @@ impl FluidModel {
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
         match self {
             FluidModel::Correlated(m) => m.restore(s),
+            FluidModel::Dns(m) => m.restore(s),
             _ if s.is_empty() => Ok(()),
             _ => Err(format!(
                 "expected no motion-model state, found {} values",
@@ -96,6 +100,7 @@ impl FluidModel {
             FluidModel::Ballistic(m) => m.initial(p, vel, us),
             FluidModel::Correlated(m) => m.initial(p, vel, us),
             FluidModel::Still(_) => still::Still::initial(vel, us),
+            FluidModel::Dns(m) => m.initial(p, vel, us),
         }
     }
 
@@ -118,6 +123,7 @@ impl FluidModel {
             FluidModel::Ballistic(_) => ballistic::Ballistic::seen(us, tau),
             FluidModel::Correlated(m) => m.seen(step, time, p, vel, us, tau),
             FluidModel::Still(m) => m.seen(p, vel, us, tau),
+            FluidModel::Dns(m) => m.seen(p, vel, us, tau),
         }
     }
 
@@ -129,6 +135,7 @@ impl FluidModel {
             FluidModel::Ballistic(_) => (Vec3::zeros(), f64::INFINITY),
             FluidModel::Correlated(c) => c.merged(m),
             FluidModel::Still(s) => s.merged(m),
+            FluidModel::Dns(d) => d.merged(m),
         }
     }
 
@@ -141,6 +148,7 @@ impl FluidModel {
             FluidModel::Ballistic(m) => m.velocity_std,
             FluidModel::Correlated(m) => m.u_rms,
             FluidModel::Still(_) => 0.0,
+            FluidModel::Dns(m) => m.u_rms,
         }
     }
 }

@@ -388,6 +388,8 @@ pub enum MotionModel {
     Ballistic,
     Correlated,
     Still,
+    /// Direct numerical simulation of the gas in the box (docs/dns.md).
+    Dns,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -416,6 +418,46 @@ pub struct MotionSpec {
     /// correlated: a fixed box acceleration [ax, ay, az], m/s^2, instead of the process.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub box_acceleration_m_s2: Option<[f64; 3]>,
+    /// dns: the grid, resolution, spin-up and field file (docs/dns.md section 6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dns: Option<DnsSpec>,
+}
+
+/// The keys of `motion.dns`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DnsSpec {
+    /// Grid points per box edge N (even), dimensionless.
+    #[serde(default = "default_dns_grid")]
+    pub grid: usize,
+    /// k_max eta the box edge is chosen for (at least 1), dimensionless.
+    #[serde(default = "one")]
+    pub kmax_eta: f64,
+    /// Spin-up length in the case's large-eddy times k/eps, dimensionless.
+    #[serde(default = "default_spin_up")]
+    pub spin_up_eddy_times: f64,
+    /// A spun-up field: read when it exists (it must be for this grid, edge,
+    /// nu and eps), else spun up and written there for later runs and seeds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field_file: Option<PathBuf>,
+}
+
+impl Default for DnsSpec {
+    fn default() -> Self {
+        DnsSpec {
+            grid: default_dns_grid(),
+            kmax_eta: one(),
+            spin_up_eddy_times: default_spin_up(),
+            field_file: None,
+        }
+    }
+}
+
+fn default_dns_grid() -> usize {
+    64
+}
+fn default_spin_up() -> f64 {
+    10.0
 }
 
 fn one() -> f64 {
@@ -439,6 +481,7 @@ impl Default for MotionSpec {
             field_time_coefficient: default_field_time(),
             box_acceleration: true,
             box_acceleration_m_s2: None,
+            dns: None,
         }
     }
 }
@@ -935,7 +978,10 @@ impl Case {
                     "no value: it applies only to motion.model = \"ballistic\" (langevin takes u' from k)",
                 ))
             }
-            (MotionModel::Langevin | MotionModel::Correlated | MotionModel::Still, None) => {}
+            (
+                MotionModel::Langevin | MotionModel::Correlated | MotionModel::Still | MotionModel::Dns,
+                None,
+            ) => {}
             (MotionModel::Still, Some(s)) => {
                 return Err(err(
                     "motion.velocity_std_m_s",
@@ -950,8 +996,16 @@ impl Case {
                     "no value: it applies only to motion.model = \"ballistic\" (correlated takes its field from eps/nu)",
                 ))
             }
+            (MotionModel::Dns, Some(s)) => {
+                return Err(err(
+                    "motion.velocity_std_m_s",
+                    num(s),
+                    "no value: it applies only to motion.model = \"ballistic\" (dns solves for the gas velocity)",
+                ))
+            }
         }
         self.validate_correlated(origin)?;
+        self.validate_dns(origin)?;
         self.validate_forces(origin)?;
         let c = &self.collision;
         if p.placement == Placement::Poisson && !c.ghost {
@@ -1086,7 +1140,11 @@ impl Case {
         // without bound, and a thermal force has no dissipation to balance.
         let no_drag = if self.motion.model == MotionModel::Ballistic {
             Some("motion.model = \"ballistic\" has no gas drag (constant velocities), so there is no settling velocity or fluctuation-dissipation balance")
-        } else if self.motion.model == MotionModel::Correlated && self.motion.tracer {
+        } else if matches!(
+            self.motion.model,
+            MotionModel::Correlated | MotionModel::Dns
+        ) && self.motion.tracer
+        {
             Some("motion.tracer = true makes particles follow the gas exactly (no inertia, no drag response), so they cannot settle or diffuse through it")
         } else {
             None
@@ -1136,8 +1194,12 @@ impl Case {
         let only = "its default: it applies only to motion.model = \"correlated\"";
         if !correlated {
             let defaults = MotionSpec::default();
-            if m.tracer {
-                return Err(err("motion.tracer", "true".into(), only));
+            if m.tracer && m.model != MotionModel::Dns {
+                return Err(err(
+                    "motion.tracer",
+                    "true".into(),
+                    "its default: it applies only to motion.model = \"correlated\" or \"dns\"",
+                ));
             }
             if m.field_scale != defaults.field_scale {
                 return Err(err("motion.field_scale", num(m.field_scale), only));
@@ -1209,6 +1271,57 @@ impl Case {
                 }
             ),
         })
+    }
+
+    /// The keys of `motion.dns`, and the detection it needs.
+    fn validate_dns(&self, origin: &str) -> Result<(), CaseError> {
+        let err = |key: &str, value: String, expected: &str| CaseError {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message: format!("value {value} is invalid: expected {expected}"),
+        };
+        if self.motion.model == MotionModel::Dns
+            && self.collision.detection != Detection::Trajectory
+        {
+            return Err(err(
+                "collision.detection",
+                format!("{:?}", self.collision.detection).to_lowercase(),
+                "\"trajectory\" with motion.model = \"dns\": the resolved field carries close neighbours \
+                 on correlated paths, which the stochastic and paper kernels ignore",
+            ));
+        }
+        let Some(d) = &self.motion.dns else {
+            return Ok(());
+        };
+        if self.motion.model != MotionModel::Dns {
+            return Err(err(
+                "motion.dns",
+                "(a table)".into(),
+                "no table: it applies only to motion.model = \"dns\"",
+            ));
+        }
+        if d.grid < 8 || d.grid > 512 || d.grid % 2 != 0 {
+            return Err(err(
+                "motion.dns.grid",
+                d.grid.to_string(),
+                "an even number of grid points per edge from 8 to 512",
+            ));
+        }
+        if !(d.kmax_eta.is_finite() && d.kmax_eta >= 1.0) {
+            return Err(err(
+                "motion.dns.kmax_eta",
+                num(d.kmax_eta),
+                "a finite resolution k_max eta of at least 1 (below it the dissipation range is cut off)",
+            ));
+        }
+        if !(d.spin_up_eddy_times.is_finite() && d.spin_up_eddy_times >= 0.0) {
+            return Err(err(
+                "motion.dns.spin_up_eddy_times",
+                num(d.spin_up_eddy_times),
+                "a non-negative finite number of large-eddy times k/eps",
+            ));
+        }
+        Ok(())
     }
 
     fn validate_turbulence(&self, origin: &str) -> Result<(), CaseError> {

@@ -660,6 +660,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "model": r.case.motion.model,
             "field": r.resolved.field,
         },
+        "dns": r.resolved.dns,
         "forces": forces_report(r),
         "counts": counts_with_intervals(c),
         "frequencies": {

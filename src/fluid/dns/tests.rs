@@ -1,0 +1,315 @@
+//! Checks of the DNS against exact solutions (docs/dns.md section 5).
+
+use super::spectral::{Grid, Solver, Spectral};
+use super::*;
+use rand::Rng;
+use std::f64::consts::TAU;
+
+/// A solver of an N^3 box of edge 2 pi with a field given on the grid.
+fn solver_of(n: usize, nu: f64, power: f64, f: impl Fn(f64, f64, f64) -> [f64; 3]) -> Solver {
+    let grid = Grid::new(n, TAU);
+    let zero = Solver::zero_field(&grid);
+    let mut s = Solver::new(grid, nu, Forcing { power_m2_s3: power }, zero);
+    let mut u: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n * n * n]);
+    let h = TAU / n as f64;
+    for ix in 0..n {
+        for iy in 0..n {
+            for iz in 0..n {
+                let v = f(ix as f64 * h, iy as f64 * h, iz as f64 * h);
+                for c in 0..3 {
+                    u[c][(ix * n + iy) * n + iz] = v[c];
+                }
+            }
+        }
+    }
+    s.u_hat = s.transform(&u);
+    s
+}
+
+fn max_diff(a: &Spectral, b: &Spectral) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).norm()))
+        .fold(0.0, f64::max)
+}
+
+/// The exact spectral sum u(x) = sum_k u_k exp(i k.x).
+fn spectral_velocity(s: &Solver, x: &Vec3) -> Vec3 {
+    let g = &s.grid;
+    let mut u = Vec3::zeros();
+    for jy in 0..g.n {
+        for kz in 0..g.m {
+            for jx in 0..g.n {
+                let k = g.wavevector(jy, kz, jx);
+                let ph = g.k0 * (k[0] as f64 * x.x + k[1] as f64 * x.y + k[2] as f64 * x.z);
+                let e = Complex64::new(ph.cos(), ph.sin());
+                let i = (jy * g.m + kz) * g.n + jx;
+                for c in 0..3 {
+                    u[c] += g.weight(kz) * (s.u_hat[c][i] * e).re;
+                }
+            }
+        }
+    }
+    u
+}
+
+/// 2-D Taylor-Green, u = (sin x cos y, -cos x sin y, 0), is an exact
+/// solution: its nonlinear term is a pure gradient, so it decays as
+/// exp(-2 nu t) at any Reynolds number.
+#[test]
+fn taylor_green_2d_decays_exactly() {
+    let nu = 0.05;
+    let mut s = solver_of(16, nu, 0.0, |x, y, _| {
+        [x.sin() * y.cos(), -x.cos() * y.sin(), 0.0]
+    });
+    let start = s.u_hat.clone();
+    for _ in 0..50 {
+        s.step(0.02);
+    }
+    let f = (-2.0 * nu * s.time).exp();
+    let mut exact = start;
+    exact
+        .iter_mut()
+        .for_each(|c| c.iter_mut().for_each(|v| *v *= f));
+    let err = max_diff(&s.u_hat, &exact);
+    assert!(
+        err < 1e-13,
+        "2-D Taylor-Green off the exact decay by {err:e}"
+    );
+}
+
+/// 3-D Taylor-Green, u = (sin x cos y cos z, -cos x sin y cos z, 0): the
+/// nonlinear term conserves energy and the enstrophy grows only as t^2, so
+/// early on E(t) = E0 exp(-6 nu t) (1 + O(nu t^3)): at t = 0.02 that term
+/// is some 1e-8, against a viscous decrement of 1.2e-3.
+#[test]
+fn taylor_green_3d_decays_at_the_viscous_rate_early() {
+    let nu = 0.01;
+    let mut s = solver_of(16, nu, 0.0, |x, y, z| {
+        [
+            x.sin() * y.cos() * z.cos(),
+            -x.cos() * y.sin() * z.cos(),
+            0.0,
+        ]
+    });
+    let e0 = s.energy();
+    assert!((e0 - 0.125).abs() < 1e-15);
+    assert!((s.dissipation() - 6.0 * nu * e0).abs() < 1e-15);
+    for _ in 0..4 {
+        s.step(0.005);
+    }
+    let exact = (-6.0 * nu * s.time).exp();
+    let decrement = 1.0 - exact;
+    let err = (s.energy() / e0 - exact).abs();
+    assert!(
+        err < 1e-4 * decrement,
+        "E/E0 off exp(-6 nu t) by {err:e} (decrement {decrement:e})"
+    );
+}
+
+/// A single mode on a uniform flow V, amplitude along e perpendicular to k,
+/// is an exact solution: u_k(t) = u_k(0) exp(-i k.V t - nu k^2 t). The
+/// diffusion is exact (integrating factor), the advection second order
+/// (Heun), and no other mode is touched.
+#[test]
+fn single_mode_is_advected_and_diffused_exactly() {
+    let (n, nu, v) = (16, 0.02, [0.7, -0.4, 0.3]);
+    let e = [1.0 / 5f64.sqrt(), -2.0 / 5f64.sqrt(), 0.0];
+    let kv = 2.0 * v[0] + v[1];
+    let error = |dt: f64| {
+        let mut s = solver_of(n, nu, 0.0, |x, y, _| {
+            let c = (2.0 * x + y).cos();
+            [v[0] + e[0] * c, v[1] + e[1] * c, v[2]]
+        });
+        let start = s.u_hat.clone();
+        let steps = (1.0 / dt).round() as usize;
+        for _ in 0..steps {
+            s.step(dt);
+        }
+        let t = s.time;
+        let mut exact = start;
+        for jy in 0..n {
+            for kz in 0..s.grid.m {
+                for jx in 0..n {
+                    let k = s.grid.wavevector(jy, kz, jx);
+                    let k2 = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]) as f64;
+                    let kdotv = k[0] as f64 * v[0] + k[1] as f64 * v[1] + k[2] as f64 * v[2];
+                    let f = Complex64::new(-nu * k2 * t, -kdotv * t).exp();
+                    let i = (jy * s.grid.m + kz) * n + jx;
+                    exact.iter_mut().for_each(|c| c[i] *= f);
+                }
+            }
+        }
+        max_diff(&s.u_hat, &exact)
+    };
+    assert!(kv != 0.0);
+    let (coarse, fine) = (error(0.02), error(0.01));
+    assert!(coarse < 1e-4, "single mode off by {coarse:e} at dt 0.02");
+    let order = (coarse / fine).log2();
+    assert!(
+        (order - 2.0).abs() < 0.1,
+        "advection error falls as dt^{order:.3}, expected dt^2 ({coarse:e}, {fine:e})"
+    );
+}
+
+/// A forced, nonlinear field stays divergence-free to rounding.
+#[test]
+fn divergence_stays_at_round_off() {
+    let mut s = solver_of(16, 0.02, 0.0, |_, _, _| [0.0; 3]);
+    s.forcing = Forcing { power_m2_s3: 0.5 };
+    initial_field(&mut s, 1.0, 3);
+    for _ in 0..30 {
+        let dt = cfl_step(&mut s);
+        s.step(dt);
+    }
+    let g = s.grid.clone();
+    let (mut div, mut size) = (0.0f64, 0.0f64);
+    for jy in 0..g.n {
+        for kz in 0..g.m {
+            for jx in 0..g.n {
+                let k = g.wavevector(jy, kz, jx).map(|c| c as f64);
+                let i = (jy * g.m + kz) * g.n + jx;
+                let u = [s.u_hat[0][i], s.u_hat[1][i], s.u_hat[2][i]];
+                let kn = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt().max(1.0);
+                div = div.max(((u[0] * k[0] + u[1] * k[1] + u[2] * k[2]) / kn).norm());
+                size = size.max(u.iter().map(|c| c.norm()).fold(0.0, f64::max));
+            }
+        }
+    }
+    assert!(size > 0.01);
+    assert!(
+        div < 1e-14 * size,
+        "max |k.u|/|k| = {div:e}, max |u_k| = {size:e}"
+    );
+}
+
+/// The forcing puts in P exactly: over one step, (E(t+dt) - E(t))/dt equals
+/// P minus the mean of the dissipation at both ends, to O(dt^2).
+#[test]
+fn energy_budget_closes_with_the_fixed_power() {
+    let power = 0.3;
+    let mut s = solver_of(16, 0.02, power, |_, _, _| [0.0; 3]);
+    initial_field(&mut s, 1.0, 5);
+    for _ in 0..5 {
+        let dt = cfl_step(&mut s);
+        s.step(dt);
+    }
+    let dt = 0.1 * cfl_step(&mut s);
+    let (e0, d0) = (s.energy(), s.dissipation());
+    s.step(dt);
+    let (e1, d1) = (s.energy(), s.dissipation());
+    let budget = (e1 - e0) / dt - (power - 0.5 * (d0 + d1));
+    assert!(
+        budget.abs() < 1e-4 * power,
+        "dE/dt - (P - eps) = {budget:e} (P = {power})"
+    );
+}
+
+/// The same steps on one thread and on two give the same field bit for bit.
+#[test]
+fn one_and_two_threads_give_the_same_field() {
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut s = solver_of(16, 0.02, 0.4, |_, _, _| [0.0; 3]);
+                initial_field(&mut s, 1.0, 9);
+                for _ in 0..10 {
+                    let dt = cfl_step(&mut s);
+                    s.step(dt);
+                }
+                (s.state(), s.derivative_skewness(), s.integral_scale())
+            })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a
+        .0
+        .iter()
+        .zip(&b.0)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert_eq!(a.1.to_bits(), b.1.to_bits());
+    assert_eq!(a.2.to_bits(), b.2.to_bits());
+}
+
+/// A 16^3 spin-up at k_max eta = 1 (eps 1, nu 0.01 in a box from `edge_for`).
+fn small_setup() -> Setup {
+    let (nu, eps): (f64, f64) = (0.01, 1.0);
+    let eta = (nu * nu * nu / eps).powf(0.25);
+    Setup {
+        grid: 16,
+        edge_m: edge_for(16, eta, 1.0),
+        nu_m2_s: nu,
+        epsilon_m2_s3: eps,
+        k_m2_s2: 0.5,
+        spin_up_s: 0.5,
+        seed: 1,
+    }
+}
+
+/// Interpolation error at random points against the exact spectral sum,
+/// rms over rms |u|: on a spun-up field at k_max eta = 1 (the resolution the
+/// model enforces) and on fields of the shells |n| <= 3 of a 16^3 and a
+/// 32^3 grid, where halving h must cut the error some 16 times (4th order).
+#[test]
+fn interpolation_error_is_bounded() {
+    let measure = |s: &mut Solver| {
+        let n = s.grid.n;
+        let mut u: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n * n * n]);
+        s.velocity_on_grid(&mut u);
+        let mut rng = rand_pcg::Pcg64Mcg::new(7);
+        let (mut err, mut size) = (0.0, 0.0);
+        for _ in 0..300 {
+            let x = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * s.grid.edge_m;
+            let exact = spectral_velocity(s, &x);
+            err += (interp::velocity(&u, n, s.grid.edge_m, &x) - exact).norm_squared();
+            size += exact.norm_squared();
+        }
+        (err / size).sqrt()
+    };
+    let (mut spun, report) = spin_up(&small_setup());
+    assert!(report.kmax_eta > 0.9);
+    let dns = measure(&mut spun);
+    let shells = |n: usize| {
+        let mut s = solver_of(n, 0.01, 0.0, |_, _, _| [0.0; 3]);
+        initial_field(&mut s, 1.0, 2);
+        measure(&mut s)
+    };
+    let (coarse, fine) = (shells(16), shells(32));
+    eprintln!(
+        "interpolation rms relative error: spun-up 16^3 {dns:e}; shells |n| <= 3: 16^3 {coarse:e}, 32^3 {fine:e}"
+    );
+    // Measured 1.15e-2 and 9.2e-3 at 16^3.
+    assert!(dns < 2e-2, "spun-up field: {dns:e}");
+    assert!(coarse < 2e-2, "shells |n| <= 3: {coarse:e}");
+    let order = (coarse / fine).log2();
+    assert!(
+        (3.5..4.6).contains(&order),
+        "error falls as h^{order:.2}, expected h^4"
+    );
+}
+
+/// A spun-up field written and read back is the same field and report;
+/// a file for another case is refused with both setups named.
+#[test]
+fn field_file_round_trips() {
+    let setup = small_setup();
+    let (s, report) = spin_up(&setup);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("field.dns");
+    save(&path, &setup, &report, &s).unwrap();
+    let (back, back_report) = load(&path, &setup).unwrap();
+    assert_eq!(back_report, report);
+    assert!(s
+        .state()
+        .iter()
+        .zip(back.state())
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    let other = Setup {
+        nu_m2_s: 0.02,
+        ..setup
+    };
+    let e = load(&path, &other).unwrap_err();
+    assert!(e.contains("nu 1e-2") && e.contains("nu 2e-2"), "{e}");
+}
