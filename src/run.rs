@@ -668,6 +668,17 @@ fn dns_edge(case: &Case, t: &Turbulence, warnings: &mut Vec<String>) -> Result<C
             d.kmax_eta
         ));
     }
+    if !case.collision.ghost {
+        let n = case.particles.count() as f64;
+        warnings.push(format!(
+            "motion.model = \"dns\" with merging particles: {n} particles in the dns box are a number density of \
+             {:.3e} per m^3, against {:.3e} in domain.edge_m = {:e} m; growth and collision frequencies follow \
+             the dns box's density (collision.ghost = true measures the kernel without that)",
+            n / edge.powi(3),
+            n / case.domain.edge_m.powi(3),
+            case.domain.edge_m
+        ));
+    }
     c.domain.edge_m = edge;
     Ok(c)
 }

@@ -1,0 +1,175 @@
+//! `motion.model = "dns"` end to end (docs/dns.md section 6): a case switches
+//! with one override and its box edge is replaced and named; the run is the
+//! same for any thread count and after a checkpoint; a spun-up field file is
+//! reused; bad `motion.dns` keys are refused by name.
+
+mod common;
+
+use common::{case, repo, run_case};
+use sootpath::input::config::Case;
+use sootpath::run::{resume, run_observed, Checkpoint, RunControl};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The baseline at 16^3, ghost tracers of 100 um (R well below eta =
+/// 0.58 mm) so that contacts happen in a short run.
+fn dns_case(extra: &[&str]) -> Case {
+    let mut o = vec![
+        "motion.model=\"dns\"",
+        "motion.dns.grid=16",
+        "motion.dns.spin_up_eddy_times=0.5",
+        "particles.count=3000",
+        "particles.diameter_m=1e-4",
+        // Config checks read the edge before dns replaces it: one that can hold them.
+        "domain.edge_m=0.02",
+        "particles.placement=\"poisson\"",
+        "collision.ghost=true",
+        "run.dt_s=1e-3",
+        "run.end_time_s=0.02",
+        "output.interval_s=5e-3",
+    ];
+    o.extend_from_slice(extra);
+    case("cases/paper/baseline.toml", &o)
+}
+
+#[test]
+fn a_case_switches_to_dns_and_its_box_edge_is_named() {
+    let r = run_case(&dns_case(&["particles.count=10000"]), 2);
+    let d = r.resolved.dns.expect("a dns report");
+    let eta = r.resolved.turbulence.kolmogorov_length_m;
+    let edge = 5.0 * std::f64::consts::TAU * eta;
+    assert!((d.edge_m - edge).abs() < 1e-12 * edge);
+    assert_eq!(r.resolved.settings.bx.edge, d.edge_m);
+    assert_eq!(r.case.domain.edge_m, d.edge_m);
+    assert!(
+        r.resolved.warnings.iter().any(|w| w
+            .contains("domain.edge_m = 2e-2 m is replaced by the box edge")
+            && w.contains(&format!("{:e}", d.edge_m))),
+        "{:?}",
+        r.resolved.warnings
+    );
+    let s = sootpath::output::run_dir::summary(&r);
+    assert_eq!(s["dns"]["grid"], 16);
+    for key in [
+        "re_lambda",
+        "epsilon_m2_s3",
+        "kolmogorov_length_m",
+        "kmax_eta",
+        "k_m2_s2",
+    ] {
+        let v = s["dns"][key].as_f64().unwrap();
+        assert!(v.is_finite() && v > 0.0, "dns.{key} = {v}");
+    }
+    assert_eq!(
+        s["dns"]["case_epsilon_m2_s3"].as_f64().unwrap(),
+        r.resolved.turbulence.epsilon_m2_s3
+    );
+    assert!(r.sim.counts.collisions > 0, "{:?}", r.sim.counts);
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_run() {
+    let c = dns_case(&["run.end_time_s=0.005"]);
+    let (a, b) = (run_case(&c, 1), run_case(&c, 2));
+    assert_eq!(a.sim.counts, b.sim.counts);
+    assert!(a
+        .sim
+        .particles
+        .pos
+        .iter()
+        .zip(&b.sim.particles.pos)
+        .all(|(p, q)| p
+            .iter()
+            .zip(q.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())));
+}
+
+#[test]
+fn a_resumed_dns_run_is_the_uninterrupted_run() {
+    let c = dns_case(&["run.checkpoint_interval_s=4e-3"]);
+    let whole = run_case(&c, 2);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.checkpoint.json");
+    let stop = AtomicBool::new(false);
+    let control = RunControl {
+        checkpoint: Some(&path),
+        threads: 2,
+        progress: false,
+        interrupt: Some(&stop),
+    };
+    run_observed(&c, &control, &mut |sim| {
+        if sim.step == 11 {
+            stop.store(true, Ordering::Relaxed);
+        }
+    })
+    .err()
+    .expect("the run was interrupted");
+    let control = RunControl {
+        checkpoint: None,
+        threads: 1,
+        progress: false,
+        interrupt: None,
+    };
+    let resumed = resume(Checkpoint::read(&path).unwrap(), &control).unwrap();
+    assert_eq!(resumed.sim.counts, whole.sim.counts);
+    assert_eq!(resumed.sim.particles.pos, whole.sim.particles.pos);
+    assert_eq!(resumed.sim.particles.vel, whole.sim.particles.vel);
+}
+
+#[test]
+fn a_field_file_is_written_once_and_reused_by_other_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("baseline16.dns");
+    let set = format!("motion.dns.field_file={:?}", file.display().to_string());
+    let first = run_case(&dns_case(&[&set, "run.end_time_s=0.002"]), 2);
+    assert!(file.exists());
+    // Another seed and spin-up length: the same field is read, not spun up again.
+    let second = run_case(
+        &dns_case(&[
+            &set,
+            "run.end_time_s=0.002",
+            "run.seed=7",
+            "motion.dns.spin_up_eddy_times=3",
+        ]),
+        2,
+    );
+    assert_eq!(first.resolved.dns, second.resolved.dns);
+    // A file for another grid is refused, naming the key and both setups.
+    let e = sootpath::run::resolve(&dns_case(&[&set, "motion.dns.grid=32"]))
+        .err()
+        .expect("refused");
+    let e = e.to_string();
+    assert!(
+        e.contains("motion.dns.field_file") && e.contains("grid 16") && e.contains("grid 32"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_dns_keys_are_refused_by_name() {
+    let load = |o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+        Case::load(&repo("cases/paper/baseline.toml"), &o)
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let dns = "motion.model=\"dns\"";
+    for (o, key) in [
+        (vec![dns, "motion.dns.grid=15"], "motion.dns.grid"),
+        (vec![dns, "motion.dns.kmax_eta=0.5"], "motion.dns.kmax_eta"),
+        (
+            vec![dns, "motion.dns.spin_up_eddy_times=-1"],
+            "motion.dns.spin_up_eddy_times",
+        ),
+        (vec!["motion.dns.grid=32"], "motion.dns"),
+        (
+            vec![dns, "collision.detection=\"stochastic\""],
+            "collision.detection",
+        ),
+    ] {
+        let e = load(&o);
+        assert!(e.contains(key), "{o:?}: {e}");
+    }
+    let e = load(&[dns, "motion.dns.edge_m=0.1"]);
+    assert!(e.contains("edge_m"), "{e}");
+}
