@@ -149,8 +149,7 @@ fn bad_dns_keys_are_refused_by_name() {
     let load = |o: &[&str]| {
         let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
         Case::load(&repo("cases/paper/baseline.toml"), &o)
-            .err()
-            .expect("refused")
+            .expect_err("refused")
             .to_string()
     };
     let dns = "motion.model=\"dns\"";

@@ -1300,7 +1300,7 @@ impl Case {
                 "no table: it applies only to motion.model = \"dns\"",
             ));
         }
-        if d.grid < 8 || d.grid > 512 || d.grid % 2 != 0 {
+        if d.grid < 8 || d.grid > 512 || !d.grid.is_multiple_of(2) {
             return Err(err(
                 "motion.dns.grid",
                 d.grid.to_string(),

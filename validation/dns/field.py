@@ -48,8 +48,9 @@ print("| k eta | E / (eps nu^5)^1/4, DNS | Pope's model | DNS / model |\n|---|--
 scale = (eps * nu**5) ** 0.25
 for s in range(1, len(E)):
     ke = s * k0 * eta
-    if s > (n - 1) // 3 * np.sqrt(3):
+    # Shells past k_max are only the corners of the dealiased cube.
+    if s > (n - 1) // 3:
         break
-    if s in (1, 2, 3, 4, 6, 8, 11, 16, 21, 26, 32) or s == len(E) - 1:
+    if s in (1, 2, 3, 4, 6, 8, 11, 16) or s == (n - 1) // 3:
         model = pope(s * k0, eps, nu, Lp) / scale
         print(f"| {ke:.3f} | {E[s] / scale:.4e} | {model:.4e} | {E[s] / scale / model:.3f} |")

@@ -45,7 +45,7 @@ impl std::fmt::Debug for Fft3 {
 impl Fft3 {
     /// Plans for an even N.
     pub fn new(n: usize) -> Fft3 {
-        assert!(n >= 4 && n % 2 == 0, "grid {n}: an even N >= 4");
+        assert!(n >= 4 && n.is_multiple_of(2), "grid {n}: an even N >= 4");
         let m = n / 2 + 1;
         let mut real = RealFftPlanner::<f64>::new();
         let mut complex = FftPlanner::<f64>::new();

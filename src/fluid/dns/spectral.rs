@@ -348,9 +348,14 @@ fn right_hand_side(
                 }
             });
     }
-    for c in 0..3 {
-        fft.inverse(&u_hat[c], &mut work.u[c]);
-        fft.inverse(&work.w_hat[c], &mut work.w[c]);
+    for (((u_hat, w_hat), u), w) in u_hat
+        .iter()
+        .zip(&work.w_hat)
+        .zip(work.u.iter_mut())
+        .zip(work.w.iter_mut())
+    {
+        fft.inverse(u_hat, u);
+        fft.inverse(w_hat, w);
     }
     // u x w on the grid, into w.
     {
@@ -371,8 +376,8 @@ fn right_hand_side(
                 }
             });
     }
-    for c in 0..3 {
-        fft.forward(&work.w[c], &mut out[c]);
+    for (w, out) in work.w.iter().zip(out.iter_mut()) {
+        fft.forward(w, out);
     }
     Solver::project(grid, out);
     forcing.add(grid, u_hat, out, &mut work.partials);
