@@ -8,7 +8,7 @@
 #   tracers  2e5 ghost tracers of 100 um (R = 0.17 eta), Poisson placement,
 #            dt = 1e-3 s (0.05 tau_eta) for 0.5 s: counted contacts against
 #            Saffman-Turner at the field's own dissipation
-# --update writes results.md next to this script.
+# --update writes results-N.md next to this script (results.md sums them up).
 # Usage: validation/dns/run.sh [--update] [--grid N] [--tracer-time T]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -69,4 +69,4 @@ print(f"| Gamma / Gamma_ST | {counted / expected:.3f} +- {math.sqrt(counted) / e
 PY
 } > "$work/results-$grid.md"
 cat "$work/results-$grid.md"
-if [ -n "$update" ]; then cp "$work/results-$grid.md" "$here/results.md"; fi
+if [ -n "$update" ]; then cp "$work/results-$grid.md" "$here/results-$grid.md"; fi
