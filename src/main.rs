@@ -561,7 +561,7 @@ fn turbulence(case: Option<&Path>, set: &[String], json: bool) -> Result<(), Str
     if json {
         let v = serde_json::json!({
             "gas": g, "turbulence": t, "stokes": s, "theory": r.theory,
-            "field": r.field, "notes": r.notes, "warnings": r.warnings,
+            "field": r.field, "dns": r.dns, "notes": r.notes, "warnings": r.warnings,
         });
         say!(
             "{}",
