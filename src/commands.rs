@@ -86,7 +86,7 @@ pub fn finish_run(
 pub fn turbulence_json(r: &Resolved) -> serde_json::Value {
     serde_json::json!({
         "gas": r.settings.gas, "turbulence": r.turbulence, "stokes": r.stokes,
-        "theory": r.theory, "field": r.field, "notes": r.notes, "warnings": r.warnings,
+        "theory": r.theory, "field": r.field, "dns": r.dns, "notes": r.notes, "warnings": r.warnings,
     })
 }
 

@@ -864,6 +864,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "field": r.resolved.field,
             "note": crate::output::rates::langevin_note(r),
         },
+        "dns": r.resolved.dns,
         "forces": forces_report(r),
         "counts": counts_with_intervals(c),
         "frequencies": {
