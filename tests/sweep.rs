@@ -419,7 +419,7 @@ x = "gas.velocity_m_s"
     assert!(!contains("velocity_m_s"), "{t:?}");
     // The title says what was held fixed, from the cases run (N from --set, T in °C).
     assert!(
-        contains("N_pi = 3000") && contains("T = 20 °C") && contains("d_pi = 5 μm"),
+        contains("Nₚᵢ = 3000") && contains("T = 20 °C") && contains("dₚᵢ = 5 μm"),
         "{t:?}"
     );
     // ... what made its cases: the model, the detection and the overrides.
@@ -526,7 +526,7 @@ fn keys_are_shown_by_name_and_unit() {
     assert_eq!(t.value(&serde_json::json!(293.15)), "T = 20 °C");
     assert_eq!(
         key_name("particles.diameter_m").value(&serde_json::json!(5e-6)),
-        "d_pi = 5 μm"
+        "dₚᵢ = 5 μm"
     );
     // Keys without an entry are named from their last part and unit suffix.
     assert_eq!(

@@ -115,9 +115,9 @@ pub fn key_name(key: &str) -> KeyName {
         offset,
     };
     match key {
-        "particles.diameter_m" => k("initial diameter", "d_pi", "μm", 1e6, 0.0),
-        "particles.count" => k("initial particle number", "N_pi", "", 1.0, 0.0),
-        "particles.density_kg_m3" => k("particle density", "ρ_p", "kg/m³", 1.0, 0.0),
+        "particles.diameter_m" => k("initial diameter", "dₚᵢ", "μm", 1e6, 0.0),
+        "particles.count" => k("initial particle number", "Nₚᵢ", "", 1.0, 0.0),
+        "particles.density_kg_m3" => k("particle density", "ρₚ", "kg/m³", 1.0, 0.0),
         "gas.velocity_m_s" => k("gas velocity", "v", "m/s", 1.0, 0.0),
         "gas.temperature_k" => k("gas temperature", "T", "°C", 1.0, -273.15),
         "gas.pressure_pa" => k("gas pressure", "p", "kPa", 1e-3, 0.0),
@@ -131,7 +131,7 @@ pub fn key_name(key: &str) -> KeyName {
         "collision.friction" => k("friction coefficient", "μ", "", 1.0, 0.0),
         "turbulence.k_m2_s2" => k("turbulent kinetic energy", "k", "m²/s²", 1.0, 0.0),
         "turbulence.epsilon_m2_s3" => k("dissipation rate", "ε", "m²/s³", 1.0, 0.0),
-        "motion.velocity_std_m_s" => k("velocity spread", "σ_v", "m/s", 1.0, 0.0),
+        "motion.velocity_std_m_s" => k("velocity spread", "σᵥ", "m/s", 1.0, 0.0),
         _ => {
             let last = key.rsplit('.').next().unwrap_or(key);
             let units: [(&str, &str); 12] = [
@@ -1468,7 +1468,7 @@ pub fn size_figure(
     };
     let x_label = "diameter d (μm)";
     let y_label = if normalise {
-        format!("particles per {bin} bin / N_pi")
+        format!("particles per {bin} bin / Nₚᵢ")
     } else {
         format!("particles per {bin} bin")
     };
