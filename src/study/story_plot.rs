@@ -103,6 +103,54 @@ fn frame() -> FrameStyle {
     }
 }
 
+/// Merge labels placed so that none covers another: each tries the four
+/// corners beside its marker, then the same farther out, and takes the first
+/// whose box (about the text's size at font size `h` px) overlaps no label
+/// placed before; labels are anchored at their bottom-left corner.
+struct Labels {
+    h: i32,
+    boxes: Vec<(i32, i32, i32, i32)>,
+}
+
+impl Labels {
+    fn new(h: f64) -> Labels {
+        Labels {
+            h: h.round() as i32,
+            boxes: Vec::new(),
+        }
+    }
+
+    /// The offset from the marker at pixel `at` (radius `r`) for `text`.
+    fn place(&mut self, at: (i32, i32), text: &str, r: i32) -> (i32, i32) {
+        let (w, h) = (
+            (0.62 * self.h as f64 * text.len() as f64).ceil() as i32,
+            self.h,
+        );
+        let overlaps = |b: &(i32, i32, i32, i32), x: i32, y: i32| {
+            x < b.2 && x + w > b.0 && y - h < b.3 && y > b.1
+        };
+        let mut choice = (r, -r);
+        'search: for ring in 0..4 {
+            let d = ring * h;
+            for (dx, dy) in [
+                (r + d, -r - d),
+                (r + d, r + h + d),
+                (-r - w - d, -r - d),
+                (-r - w - d, r + h + d),
+            ] {
+                let (x, y) = (at.0 + dx, at.1 + dy);
+                if !self.boxes.iter().any(|b| overlaps(b, x, y)) {
+                    choice = (dx, dy);
+                    break 'search;
+                }
+            }
+        }
+        let (x, y) = (at.0 + choice.0, at.1 + choice.1);
+        self.boxes.push((x, y - h, x + w, y));
+        choice
+    }
+}
+
 fn draw_trajectories<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     story: &Story,
@@ -183,14 +231,18 @@ where
     }
     let label = TextStyle::from((FONT, px(10.0)).into_font().style(FontStyle::Bold))
         .pos(Pos::new(HPos::Left, VPos::Bottom));
+    let mut placed = Labels::new(px(10.0));
     for m in merge_marks(story, t) {
         let at = um(&m.at);
         match m.number {
             Some(n) => {
+                // A ring, not a disc: the paths that meet there stay visible.
+                let text = n.to_string();
+                let off = placed.place(chart.backend_coord(&at), &text, r + 3);
                 chart.draw_series(std::iter::once(
                     EmptyElement::at(at)
-                        + Circle::new((0, 0), r + 2, RGBColor(200, 0, 0).filled())
-                        + Text::new(n.to_string(), (r + 3, -r - 1), label.clone()),
+                        + Circle::new((0, 0), r + 3, RGBColor(200, 0, 0).stroke_width(line_w + 1))
+                        + Text::new(text, off, label.clone()),
                 ))?;
             }
             None => {
@@ -315,12 +367,16 @@ where
         BLACK.stroke_width(line_w + 1),
     )))?;
     let label = TextStyle::from((FONT, px(10.0)).into_font().style(FontStyle::Bold))
-        .pos(Pos::new(HPos::Right, VPos::Bottom));
+        .pos(Pos::new(HPos::Left, VPos::Bottom));
+    let mut placed = Labels::new(px(10.0));
     for (n, m) in h.merges.iter().enumerate() {
+        let at = (m.time_s, m.diameter_after_m * 1e6);
+        let text = (n + 1).to_string();
+        let off = placed.place(chart.backend_coord(&at), &text, r + 3);
         chart.draw_series(std::iter::once(
-            EmptyElement::at((m.time_s, m.diameter_after_m * 1e6))
-                + Circle::new((0, 0), r + 2, RGBColor(200, 0, 0).filled())
-                + Text::new((n + 1).to_string(), (-r - 2, -r - 1), label.clone()),
+            EmptyElement::at(at)
+                + Circle::new((0, 0), r + 3, RGBColor(200, 0, 0).stroke_width(line_w + 1))
+                + Text::new(text, off, label.clone()),
         ))?;
     }
     Ok(())
@@ -397,4 +453,26 @@ pub fn draw_story(
     )
     .map_err(|e| format!("cannot draw {}: {e}", png.display()))?;
     Ok(vec![svg, png])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Labels;
+
+    #[test]
+    fn merge_labels_at_one_point_do_not_cover_each_other() {
+        let mut labels = Labels::new(14.0);
+        // Six merges at (nearly) one place, as a burst of merges is drawn.
+        for k in 0..6 {
+            labels.place((200 + k % 2, 150), &format!("{}", 10 + k), 6);
+        }
+        let b = &labels.boxes;
+        for i in 0..b.len() {
+            for j in i + 1..b.len() {
+                let apart =
+                    b[i].2 <= b[j].0 || b[j].2 <= b[i].0 || b[i].3 <= b[j].1 || b[j].3 <= b[i].1;
+                assert!(apart, "labels {i} and {j} overlap: {:?} {:?}", b[i], b[j]);
+            }
+        }
+    }
 }
