@@ -15,7 +15,7 @@
 //! between realisations is the anisotropy of one draw.
 
 use crate::fluid::box_acceleration::BoxAcceleration;
-use crate::fluid::{Drag, MergedParticle, ParticleView};
+use crate::fluid::{seen_in_field, Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
 use rand_distr::{Distribution, StandardNormal};
@@ -460,18 +460,9 @@ impl Correlated {
         self.now = self.field.at(time);
         self.accel_now = self.accel.current();
         let model = &*self;
-        us.par_iter_mut()
-            .zip(tau.par_iter_mut())
-            .zip(vel.par_iter_mut())
-            .zip(p.pos.par_iter().zip(p.diameter.par_iter()))
-            .for_each(|(((us, tau), v), (x, &d))| {
-                let (u, t) = model.toward(x, v, d);
-                if model.tracer {
-                    *v = u;
-                }
-                *us = u;
-                *tau = t;
-            });
+        seen_in_field(p, vel, us, tau, model.tracer, |x, v, d| {
+            model.toward(x, v, d)
+        });
         self.accel.advance(step);
     }
 

@@ -24,6 +24,7 @@ pub mod still;
 use crate::periodic::Vec3;
 use crate::physics::drag::relaxation_time;
 use crate::physics::gas::Gas;
+use rayon::prelude::*;
 
 /// What a relaxation time needs: the gas and the particle material density.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,6 +46,32 @@ pub struct ParticleView<'a> {
     pub id: &'a [u32],
     pub pos: &'a [Vec3],
     pub diameter: &'a [f64],
+}
+
+/// Each particle's fluid velocity seen and relaxation time from a field
+/// model's `toward` at its position (slip from its velocity), shared by the
+/// models with a field in the box (`correlated`, `dns`); tracers take the
+/// fluid velocity as their own.
+pub(crate) fn seen_in_field(
+    p: ParticleView,
+    vel: &mut [Vec3],
+    us: &mut [Vec3],
+    tau: &mut [f64],
+    tracer: bool,
+    toward: impl Fn(&Vec3, &Vec3, f64) -> (Vec3, f64) + Sync,
+) {
+    us.par_iter_mut()
+        .zip(tau.par_iter_mut())
+        .zip(vel.par_iter_mut())
+        .zip(p.pos.par_iter().zip(p.diameter.par_iter()))
+        .for_each(|(((us, tau), v), (x, &d))| {
+            let (u, t) = toward(x, v, d);
+            if tracer {
+                *v = u;
+            }
+            *us = u;
+            *tau = t;
+        });
 }
 
 /// A merged particle just after the merge.

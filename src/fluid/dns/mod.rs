@@ -10,7 +10,7 @@ pub mod forcing;
 pub mod interp;
 pub mod spectral;
 
-use crate::fluid::{Drag, MergedParticle, ParticleView};
+use crate::fluid::{seen_in_field, Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
 use forcing::Forcing;
@@ -326,18 +326,9 @@ impl Dns {
     /// step; then the field advances by the step.
     pub fn seen(&mut self, p: ParticleView, vel: &mut [Vec3], us: &mut [Vec3], tau: &mut [f64]) {
         let model = &*self;
-        us.par_iter_mut()
-            .zip(tau.par_iter_mut())
-            .zip(vel.par_iter_mut())
-            .zip(p.pos.par_iter().zip(p.diameter.par_iter()))
-            .for_each(|(((us, tau), v), (x, &d))| {
-                let (u, t) = model.toward(x, v, d);
-                if model.tracer {
-                    *v = u;
-                }
-                *us = u;
-                *tau = t;
-            });
+        seen_in_field(p, vel, us, tau, model.tracer, |x, v, d| {
+            model.toward(x, v, d)
+        });
         self.advance();
     }
 
