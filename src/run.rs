@@ -20,7 +20,9 @@ use crate::lineage::Lineage;
 use crate::output::csv_text::decimal_multiple;
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
-use crate::physics::brownian::{diffusivity, fuchs_kernel, transient_factor};
+use crate::physics::brownian::{
+    diffusivity, fuchs_kernel, thermal_velocity_variance, transient_factor,
+};
 use crate::physics::drag::{relaxation_time, StokesNumbers};
 use crate::physics::gas::Gas;
 use crate::physics::kinetic::{
@@ -329,12 +331,7 @@ pub fn size_response(case: &Case, gas: &Gas, d: f64) -> SizeResponse {
     let g = Vec3::from(case.forces.gravity_m_s2).norm();
     let settling = terminal_speed(d, rho, g, gas);
     let tau = relaxation_time(d, rho, settling, gas);
-    let thermal = Thermal {
-        temperature_k: gas.temperature_k,
-        density_kg_m3: rho,
-        seed: 0,
-    };
-    let s = thermal.velocity_variance(d);
+    let s = thermal_velocity_variance(rho * PI / 6.0 * d * d * d, gas.temperature_k);
     SizeResponse {
         diameter_m: d,
         relaxation_time_s: tau,

@@ -782,14 +782,13 @@ fn scaled_ci95(n: u64, per_event: f64) -> [f64; 2] {
 /// and 95th percentiles.
 fn forces_report(r: &RunResult) -> serde_json::Value {
     let gas = &r.resolved.settings.gas;
-    let mut d = r.initial_diameters.clone();
-    d.sort_by(f64::total_cmp);
+    let mut all = r.initial_diameters.clone();
+    all.sort_by(f64::total_cmp);
+    let mut d = all.clone();
     d.dedup();
     let (sizes, which) = if d.len() <= 16 {
         (d, "every distinct initial diameter")
     } else {
-        let mut all = r.initial_diameters.clone();
-        all.sort_by(f64::total_cmp);
         let at = |q: f64| all[((all.len() - 1) as f64 * q).round() as usize];
         (
             vec![at(0.05), at(0.5), at(0.95)],
