@@ -19,7 +19,7 @@ use crate::fluid::{FluidModel, ParticleView};
 use crate::particles::{Particles, PermuteScratch};
 use crate::periodic::Vec3;
 use crate::physics::drag::relaxation_time;
-use crate::storage::PASS_CHUNK;
+use crate::storage::{for_each_four, PASS_CHUNK};
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
@@ -311,15 +311,41 @@ impl Simulation {
                 &mut self.target,
             );
         }
-        p.vel
-            .par_iter()
-            .zip(toward(&forces, &self.target, &p.us).par_iter())
-            .zip(self.tau.par_iter())
-            .map(|((&v, &us), &tau)| {
-                let q = Path::start(0.0, Vec3::zeros(), v, us, tau, dt);
-                (q, q.disp.norm())
-            })
-            .unzip_into_vecs(&mut self.paths, self.search.extents_mut());
+        let us = toward(&forces, &self.target, &p.us);
+        let extents = self.search.extents_mut();
+        extents.resize(n, 0.0);
+        let rest = Path::start(
+            0.0,
+            Vec3::zeros(),
+            Vec3::zeros(),
+            Vec3::zeros(),
+            f64::INFINITY,
+            dt,
+        );
+        self.paths.resize(n, rest);
+        self.paths
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(extents.par_chunks_mut(PASS_CHUNK))
+            .zip(
+                p.vel
+                    .par_chunks(PASS_CHUNK)
+                    .zip(us.par_chunks(PASS_CHUNK))
+                    .zip(self.tau.par_chunks(PASS_CHUNK)),
+            )
+            .for_each(|((paths, extents), ((v, us), tau))| {
+                for_each_four(paths.len(), |first, count, at| {
+                    let q = Path::start_lanes(
+                        &at.map(|j| v[j]),
+                        &at.map(|j| us[j]),
+                        &at.map(|j| tau[j]),
+                        dt,
+                    );
+                    for j in 0..count {
+                        paths[first + j] = q[j];
+                        extents[first + j] = q[j].disp.norm();
+                    }
+                });
+            });
         self.alive.clear();
         self.alive.resize(n, true);
         self.queue.reset(n);

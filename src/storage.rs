@@ -9,6 +9,18 @@ use rayon::prelude::*;
 /// iterators (the end-positions stage took half the time this way).
 pub const PASS_CHUNK: usize = 1024;
 
+/// Visits `len` slots in batches of four, for the four-lane arithmetic of
+/// the passes: `f(first, count, slots)` with the batch's first slot, how
+/// many of its four are real and the four slots to read (a batch short of
+/// four repeats its last slot, whose results are then dropped).
+#[inline(always)]
+pub fn for_each_four(len: usize, mut f: impl FnMut(usize, usize, [usize; 4])) {
+    for first in (0..len).step_by(4) {
+        let count = (len - first).min(4);
+        f(first, count, [0, 1, 2, 3].map(|j| first + j.min(count - 1)));
+    }
+}
+
 /// `v` rearranged so that slot k holds what was at `order[k]`, through
 /// `scratch` (which is left holding the old contents).
 pub fn gather<T: Copy + Send + Sync + Default>(

@@ -177,10 +177,11 @@ impl Default for PairSearch {
 /// find), small enough that a smooth flow varies little across one. In a
 /// correlated run the relative displacement over a step is about
 /// |grad u| dt of the separation (0.05-0.3 at dt = 1e-3 s at the baseline),
-/// so the spread grows with the block: 2 cut the correlated baseline's step
-/// by half (cells and pairs together), 1 and 4 by less (measured at
-/// dt = 1e-3 s, N = 5e4 and 2.5e5).
-const BLOCK: usize = 2;
+/// so the spread grows with the block. At the correlated baseline
+/// (dt = 1e-3 s, N = 5e4, 50 steps, callgrind) 3 takes 10 % fewer
+/// instructions a step than 2 and 3 % fewer than 4: smaller blocks cost
+/// more to measure than their tighter reach saves in the pair search.
+const BLOCK: usize = 3;
 
 /// The blocks of cells of one grid, each with its reference motion.
 #[derive(Debug, Default)]
@@ -275,22 +276,31 @@ impl Blocks {
                 v
             }) as usize
         };
-        (0..self.reference.len())
+        // Plane by plane, a row of blocks against each neighbouring row, on
+        // squared distances (sqrt is monotonic, so the largest is the same
+        // to the bit): a tenth of the step went here while it was a pass per
+        // block with its 13 wrapped neighbour indices.
+        let largest_sq = (0..n)
             .into_par_iter()
-            .with_min_len(4096)
-            .filter(|&b| self.count[b] > 0)
-            .map(|b| {
-                let [x, y, z] = [b / (n * n), (b / n) % n, b % n].map(|v| v as isize);
+            .map(|x| {
                 let mut largest: f64 = 0.0;
-                for d in FORWARD {
-                    let o = (wrap(x + d[0]) * n + wrap(y + d[1])) * n + wrap(z + d[2]);
-                    if self.count[o] > 0 {
-                        largest = largest.max((self.reference[b] - self.reference[o]).norm());
+                for y in 0..n {
+                    let row = (x * n + y) * n;
+                    for d in FORWARD {
+                        let other = (wrap(x as isize + d[0]) * n + wrap(y as isize + d[1])) * n;
+                        for z in 0..n {
+                            let (b, o) = (row + z, other + wrap(z as isize + d[2]));
+                            if self.count[b] > 0 && self.count[o] > 0 {
+                                largest = largest
+                                    .max((self.reference[b] - self.reference[o]).norm_squared());
+                            }
+                        }
                     }
                 }
                 largest
             })
-            .reduce(|| 0.0, f64::max)
+            .reduce(|| 0.0, f64::max);
+        largest_sq.sqrt()
     }
 
     /// The reference end offset of slot `k`'s block.

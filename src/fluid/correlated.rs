@@ -18,10 +18,12 @@ use crate::fluid::box_acceleration::BoxAcceleration;
 use crate::fluid::{seen_in_field, Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
+use bytemuck::cast;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
+use wide::{f64x4, u64x4};
 
 /// Integer wavevectors, one of each +-n pair, shell by shell.
 pub const DIRECTIONS: [[i32; 3]; 13] = [
@@ -239,52 +241,77 @@ impl CorrelatedField {
 }
 
 /// sin and cos of 2 pi t, to within 6e-16 (a few ulp) for t in [0, 1), the
-/// box fractions of wrapped positions: reduced to the nearest quarter turn, where |2 pi r| <=
-/// pi/4, and Taylor polynomials to z^15 and z^16, whose truncation is below
-/// 1e-16 there. Cheaper than libm's sincos, which was a tenth of a
-/// correlated step; the last bits differ from libm's.
-fn sin_cos_turns(t: f64) -> (f64, f64) {
-    // The nearest quarter turn (t >= -1/8: truncation is rounding there),
-    // without libm's round, which x86-64's baseline has no instruction for.
-    let q = (4.0 * t + 0.5) as i64 as f64;
-    let z = (t - 0.25 * q) * std::f64::consts::TAU;
+/// box fractions of wrapped positions, four lanes at a time: reduced to the
+/// nearest quarter turn, where |2 pi r| <= pi/4, and Taylor polynomials to
+/// z^15 and z^16, whose truncation is below 1e-16 there. Cheaper than libm's
+/// sincos, which was a tenth of a correlated step; the last bits differ
+/// from libm's. Lanes are independent: a lane's result does not depend on
+/// the others.
+#[inline(always)]
+fn sin_cos_turns(t: f64x4) -> (f64x4, f64x4) {
+    // The nearest quarter turn q: adding 1.5 * 2^52 rounds 4t to an integer
+    // held in the low bits (no rounding instruction in x86-64's baseline).
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let shifted = f64x4::splat(4.0) * t + f64x4::splat(ROUND);
+    let q = shifted - f64x4::splat(ROUND);
+    let z = (t - f64x4::splat(0.25) * q) * f64x4::splat(std::f64::consts::TAU);
     let z2 = z * z;
-    let s = z
-        * (1.0
-            + z2 * (-1.0 / 6.0
-                + z2 * (1.0 / 120.0
-                    + z2 * (-1.0 / 5040.0
-                        + z2 * (1.0 / 362_880.0
-                            + z2 * (-1.0 / 39_916_800.0
-                                + z2 * (1.0 / 6_227_020_800.0
-                                    + z2 * (-1.0 / 1_307_674_368_000.0))))))));
-    let c = 1.0
-        + z2 * (-0.5
-            + z2 * (1.0 / 24.0
-                + z2 * (-1.0 / 720.0
-                    + z2 * (1.0 / 40_320.0
-                        + z2 * (-1.0 / 3_628_800.0
-                            + z2 * (1.0 / 479_001_600.0
-                                + z2 * (-1.0 / 87_178_291_200.0
-                                    + z2 * (1.0 / 20_922_789_888_000.0))))))));
-    match (q as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    let mut s = f64x4::splat(-1.0 / 1_307_674_368_000.0);
+    for k in [
+        6_227_020_800.0,
+        -39_916_800.0,
+        362_880.0,
+        -5040.0,
+        120.0,
+        -6.0,
+        1.0,
+    ] {
+        s = s * z2 + f64x4::splat(1.0 / k);
     }
+    let s = z * s;
+    let mut c = f64x4::splat(1.0 / 20_922_789_888_000.0);
+    for k in [
+        -87_178_291_200.0,
+        479_001_600.0,
+        -3_628_800.0,
+        40_320.0,
+        -720.0,
+        24.0,
+        -2.0,
+        1.0,
+    ] {
+        c = c * z2 + f64x4::splat(1.0 / k);
+    }
+    // Quadrant q mod 4 from the low bits: 0 (s, c), 1 (c, -s), 2 (-s, -c), 3 (-c, s).
+    let qbits: u64x4 = cast(shifted);
+    let odd: f64x4 = cast((qbits & u64x4::splat(1)).cmp_eq(u64x4::splat(1)));
+    let (sin, cos) = (odd.blend(c, s), odd.blend(s, c));
+    let sin_sign = (qbits & u64x4::splat(2)) << 62;
+    let cos_sign = ((qbits ^ (qbits >> 1)) & u64x4::splat(1)) << 63;
+    (
+        cast(cast::<_, u64x4>(sin) ^ sin_sign),
+        cast(cast::<_, u64x4>(cos) ^ cos_sign),
+    )
 }
 
-/// cos and sin of k_n . x for the thirteen DIRECTIONS, in their order, from
-/// three sin/cos pairs and nine complex products (no branch per direction).
-fn phases(k0: f64, x: &Vec3) -> [(f64, f64); 13] {
-    let turns = k0 / std::f64::consts::TAU;
-    let [ex, ey, ez] = [0, 1, 2].map(|i| {
-        let (s, c) = sin_cos_turns(turns * x[i]);
+/// Four positions as three lanes of coordinates.
+#[inline(always)]
+fn coordinates(x: &[Vec3; 4]) -> [f64x4; 3] {
+    [0, 1, 2].map(|i| f64x4::from([x[0][i], x[1][i], x[2][i], x[3][i]]))
+}
+
+/// cos and sin of k_n . x for the thirteen DIRECTIONS, in their order, for
+/// four positions: three sin/cos pairs and nine complex products (no branch
+/// per direction).
+#[inline(always)]
+fn phases(k0: f64, x: &[Vec3; 4]) -> [(f64x4, f64x4); 13] {
+    let turns = f64x4::splat(k0 / std::f64::consts::TAU);
+    let [ex, ey, ez] = coordinates(x).map(|xi| {
+        let (s, c) = sin_cos_turns(turns * xi);
         (c, s)
     });
-    let mul = |p: (f64, f64), q: (f64, f64)| (p.0 * q.0 - p.1 * q.1, p.0 * q.1 + p.1 * q.0);
-    let conj = |p: (f64, f64)| (p.0, -p.1);
+    let mul = |p: (f64x4, f64x4), q: (f64x4, f64x4)| (p.0 * q.0 - p.1 * q.1, p.0 * q.1 + p.1 * q.0);
+    let conj = |p: (f64x4, f64x4)| (p.0, -p.1);
     let (xy, x_y) = (mul(ex, ey), mul(ex, conj(ey)));
     [
         ex,
@@ -303,20 +330,39 @@ fn phases(k0: f64, x: &Vec3) -> [(f64, f64); 13] {
     ]
 }
 
+/// Lane `k` of each of three coordinate lanes, as a vector.
+#[inline(always)]
+fn lane(u: &[f64x4; 3], k: usize) -> Vec3 {
+    Vec3::new(
+        u[0].as_array_ref()[k],
+        u[1].as_array_ref()[k],
+        u[2].as_array_ref()[k],
+    )
+}
+
 impl FieldAt {
-    /// u_f(x), m/s.
-    pub fn velocity(&self, x: &Vec3) -> Vec3 {
+    /// u_f at four positions (m/s), as three coordinate lanes. A position's
+    /// velocity is the same to the bit whichever lane and batch it is in.
+    #[inline]
+    fn velocity_lanes(&self, x: &[Vec3; 4]) -> [f64x4; 3] {
         let ph = phases(self.k0, x);
-        let mut u = Vec3::zeros();
+        let mut u = [f64x4::ZERO; 3];
         for ((c, s), (cos, sin)) in self.c.iter().zip(&self.s).zip(ph) {
-            u += c * cos + s * sin;
+            for i in 0..3 {
+                u[i] += f64x4::splat(c[i]) * cos + f64x4::splat(s[i]) * sin;
+            }
         }
         u
     }
 
+    /// u_f(x), m/s.
+    pub fn velocity(&self, x: &Vec3) -> Vec3 {
+        lane(&self.velocity_lanes(&[*x; 4]), 0)
+    }
+
     /// The velocity gradient A_ij = du_i/dx_j at x, 1/s.
     pub fn gradient(&self, x: &Vec3) -> nalgebra::Matrix3<f64> {
-        let ph = phases(self.k0, x);
+        let ph = phases(self.k0, &[*x; 4]).map(|(c, s)| (c.as_array_ref()[0], s.as_array_ref()[0]));
         let mut a = nalgebra::Matrix3::zeros();
         for (((n, c), s), (cos, sin)) in self.n.iter().zip(&self.c).zip(&self.s).zip(ph) {
             let kv = Vec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * self.k0;
@@ -419,12 +465,24 @@ impl Correlated {
     /// and its relaxation time (drag acts on the slip u_f - v; a_b is the
     /// frame's inertial force).
     fn toward(&self, x: &Vec3, v: &Vec3, d: f64) -> (Vec3, f64) {
-        let uf = self.now.velocity(x);
+        let (us, tau) = self.toward_lanes(&[*x; 4], &[*v; 4], &[d; 4]);
+        (us[0], tau[0])
+    }
+
+    /// `toward` for four particles at once, each lane to the bit what
+    /// `toward` gives that particle.
+    #[inline]
+    fn toward_lanes(&self, x: &[Vec3; 4], v: &[Vec3; 4], d: &[f64; 4]) -> ([Vec3; 4], [f64; 4]) {
+        let uf = self.now.velocity_lanes(x);
         if self.tracer {
-            return (uf, f64::INFINITY);
+            return ([0, 1, 2, 3].map(|k| lane(&uf, k)), [f64::INFINITY; 4]);
         }
-        let tau = self.drag.tau(d, (uf - v).norm());
-        (uf - self.accel_now * tau, tau)
+        let vl = coordinates(v);
+        let w = [0, 1, 2].map(|i| uf[i] - vl[i]);
+        let slip = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let tau = self.drag.taus(f64x4::from(*d), slip);
+        let us = [0, 1, 2].map(|i| uf[i] - f64x4::splat(self.accel_now[i]) * tau);
+        ([0, 1, 2, 3].map(|k| lane(&us, k)), tau.to_array())
     }
 
     /// v(0) = u_s(0) (docs/correlated.md section 5); tracers v(0) = u_f.
@@ -461,7 +519,7 @@ impl Correlated {
         self.accel_now = self.accel.current();
         let model = &*self;
         seen_in_field(p, vel, us, tau, model.tracer, |x, v, d| {
-            model.toward(x, v, d)
+            model.toward_lanes(x, v, d)
         });
         self.accel.advance(step);
     }
@@ -548,7 +606,8 @@ mod tests {
             } else {
                 rng.gen_range(0.0..1.0)
             };
-            let (s, c) = sin_cos_turns(t);
+            let (s, c) = sin_cos_turns(f64x4::splat(t));
+            let (s, c) = (s.as_array_ref()[0], c.as_array_ref()[0]);
             let (ls, lc) = (std::f64::consts::TAU * (t - t.round())).sin_cos();
             worst = worst.max((s - ls).abs()).max((c - lc).abs());
         }

@@ -6,9 +6,11 @@
 use crate::fluid::{Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose, Streams};
+use crate::storage::for_each_four;
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
+use wide::f64x4;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Langevin {
@@ -52,9 +54,7 @@ impl Langevin {
         let drag = self.drag;
         let streams = Streams::new(self.seed, Purpose::FluidVelocity, step);
         // In chunks that stay in L1, the draws first and then the relaxation
-        // times (the slip parked in `tau`): the libm pow of the drag factor
-        // runs in a loop of its own, where its latency overlaps from one
-        // particle to the next (the fluid stage took a sixth less time).
+        // times (the slip parked in `tau`), four particles at a time.
         const CHUNK: usize = 512;
         us.par_chunks_mut(CHUNK)
             .zip(tau.par_chunks_mut(CHUNK))
@@ -69,9 +69,11 @@ impl Langevin {
                     *us = *us * r + normal3(&mut rng) * noise;
                     *slip = (*us - v).norm();
                 }
-                for (tau, &d) in tau.iter_mut().zip(d) {
-                    *tau = drag.tau(d, *tau);
-                }
+                for_each_four(tau.len(), |first, count, at| {
+                    let slip = f64x4::from(at.map(|j| tau[j]));
+                    let t = drag.taus(f64x4::from(at.map(|j| d[j])), slip).to_array();
+                    tau[first..first + count].copy_from_slice(&t[..count]);
+                });
             });
     }
 

@@ -22,9 +22,11 @@ pub mod path;
 pub mod still;
 
 use crate::periodic::Vec3;
-use crate::physics::drag::relaxation_time;
+use crate::physics::drag::{relaxation_time, relaxation_times};
 use crate::physics::gas::Gas;
+use crate::storage::{for_each_four, PASS_CHUNK};
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// What a relaxation time needs: the gas and the particle material density.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +40,12 @@ impl Drag {
     pub fn tau(&self, diameter_m: f64, slip_m_s: f64) -> f64 {
         relaxation_time(diameter_m, self.density_kg_m3, slip_m_s, &self.gas)
     }
+
+    /// tau_p of four particles, lane by lane as `tau`.
+    #[inline]
+    pub fn taus(&self, diameter_m: f64x4, slip_m_s: f64x4) -> f64x4 {
+        relaxation_times(diameter_m, self.density_kg_m3, slip_m_s, &self.gas)
+    }
 }
 
 /// The particles as a model reads them (storage order).
@@ -49,28 +57,39 @@ pub struct ParticleView<'a> {
 }
 
 /// Each particle's fluid velocity seen and relaxation time from a field
-/// model's `toward` at its position (slip from its velocity), shared by the
-/// models with a field in the box (`correlated`, `dns`); tracers take the
-/// fluid velocity as their own.
+/// model's `toward` (shared by the models with a field in the box,
+/// `correlated` and `dns`), four particles at a time: `toward` takes their
+/// positions, velocities and diameters and gives what they relax toward and
+/// their relaxation times. A batch short of four repeats its last particle;
+/// lanes are independent, so a particle's result never depends on its
+/// batch. Tracers take the fluid velocity as their own.
 pub(crate) fn seen_in_field(
     p: ParticleView,
     vel: &mut [Vec3],
     us: &mut [Vec3],
     tau: &mut [f64],
     tracer: bool,
-    toward: impl Fn(&Vec3, &Vec3, f64) -> (Vec3, f64) + Sync,
+    toward: impl Fn(&[Vec3; 4], &[Vec3; 4], &[f64; 4]) -> ([Vec3; 4], [f64; 4]) + Sync,
 ) {
-    us.par_iter_mut()
-        .zip(tau.par_iter_mut())
-        .zip(vel.par_iter_mut())
-        .zip(p.pos.par_iter().zip(p.diameter.par_iter()))
-        .for_each(|(((us, tau), v), (x, &d))| {
-            let (u, t) = toward(x, v, d);
-            if tracer {
-                *v = u;
-            }
-            *us = u;
-            *tau = t;
+    us.par_chunks_mut(PASS_CHUNK)
+        .zip(tau.par_chunks_mut(PASS_CHUNK))
+        .zip(vel.par_chunks_mut(PASS_CHUNK))
+        .zip(
+            p.pos
+                .par_chunks(PASS_CHUNK)
+                .zip(p.diameter.par_chunks(PASS_CHUNK)),
+        )
+        .for_each(|(((us, tau), v), (x, d))| {
+            for_each_four(us.len(), |first, count, at| {
+                let (u, t) = toward(&at.map(|j| x[j]), &at.map(|j| v[j]), &at.map(|j| d[j]));
+                for j in 0..count {
+                    if tracer {
+                        v[first + j] = u[j];
+                    }
+                    us[first + j] = u[j];
+                    tau[first + j] = t[j];
+                }
+            });
         });
 }
 

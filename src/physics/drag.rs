@@ -3,7 +3,9 @@
 
 use crate::physics::gas::Gas;
 use crate::physics::turbulence::Turbulence;
+use bytemuck::cast;
 use serde::Serialize;
+use wide::{f64x4, i64x4, u64x4, CmpGt};
 
 /// Cunningham slip correction C_c = 1 + Kn (1.257 + 0.4 exp(-1.1/Kn)), Kn = 2 lambda / d.
 pub fn cunningham(diameter_m: f64, mean_free_path_m: f64) -> f64 {
@@ -20,11 +22,107 @@ pub fn cunningham(diameter_m: f64, mean_free_path_m: f64) -> f64 {
 
 /// Particle relaxation time tau_p = rho_p d^2 C_c / (18 mu f), with the
 /// Schiller-Naumann factor f = 1 + 0.15 Re_p^0.687 of the slip speed (m/s).
+/// The same bits as lane 0 of [`relaxation_times`], which the steps use.
 pub fn relaxation_time(diameter_m: f64, density_kg_m3: f64, slip_m_s: f64, gas: &Gas) -> f64 {
-    let re_p = slip_m_s * diameter_m / gas.kinematic_viscosity_m2_s;
-    let f = 1.0 + 0.15 * re_p.powf(0.687);
-    density_kg_m3 * diameter_m * diameter_m * cunningham(diameter_m, gas.mean_free_path_m)
-        / (18.0 * gas.dynamic_viscosity_pa_s * f)
+    relaxation_times(
+        f64x4::splat(diameter_m),
+        density_kg_m3,
+        f64x4::splat(slip_m_s),
+        gas,
+    )
+    .to_array()[0]
+}
+
+/// tau_p of four particles at once (diameters and slip speeds in lanes):
+/// each lane is the formula of [`relaxation_time`], and no lane depends on
+/// another, so a particle's tau_p is the same whichever batch it is in.
+#[inline]
+pub fn relaxation_times(
+    diameter_m: f64x4,
+    density_kg_m3: f64,
+    slip_m_s: f64x4,
+    gas: &Gas,
+) -> f64x4 {
+    let re_p = slip_m_s * diameter_m / f64x4::splat(gas.kinematic_viscosity_m2_s);
+    let f = f64x4::ONE + f64x4::splat(0.15) * pow_0687(re_p);
+    let kn = f64x4::splat(2.0 * gas.mean_free_path_m) / diameter_m;
+    // As in `cunningham`: the exp tail only where it is above round-off.
+    let c_c = if (f64x4::splat(1.1) / kn).cmp_gt(f64x4::splat(40.0)).all() {
+        f64x4::ONE + kn * f64x4::splat(1.257)
+    } else {
+        let d = diameter_m.to_array();
+        f64x4::from(d.map(|d| cunningham(d, gas.mean_free_path_m)))
+    };
+    f64x4::splat(density_kg_m3) * diameter_m * diameter_m * c_c
+        / (f64x4::splat(18.0 * gas.dynamic_viscosity_pa_s) * f)
+}
+
+/// x^0.687 for x >= 0, within 4.5e-16 relative (2 ulp; 2.2e-16 measured) of libm for
+/// x in [1e-12, 1e6] (test `fast_power_is_within_its_bound`), four lanes at
+/// a time without libm: log2 x from the exponent bits and the atanh series of
+/// the mantissa reduced to [1/sqrt 2, sqrt 2), then 2^y from the nearest
+/// integer power of two and the Taylor series of e^r, |r| <= ln2/2. The libm
+/// pow was a tenth of a step. Below about 1e-30 the result is not x^0.687
+/// but still below 1e-20, so 1 + 0.15 x^0.687 is 1 to the bit either way
+/// (0 gives 2^-703).
+#[inline(always)]
+fn pow_0687(x: f64x4) -> f64x4 {
+    // 1.5 * 2^52: adding it rounds to the nearest integer, held in the low bits.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let bits: u64x4 = cast(x);
+    // Exponent: the biased exponent under the bits of 2^52, then unbiased.
+    let two52: u64x4 = cast(f64x4::splat(4_503_599_627_370_496.0));
+    let e: f64x4 = cast((bits >> 52) | two52);
+    let mut e = e - f64x4::splat(4_503_599_627_370_496.0 + 1023.0);
+    let m: f64x4 =
+        cast((bits & u64x4::splat(0x000F_FFFF_FFFF_FFFF)) | u64x4::splat(0x3FF0_0000_0000_0000));
+    let big = m.cmp_gt(f64x4::splat(std::f64::consts::SQRT_2));
+    let m = big.blend(m * f64x4::splat(0.5), m);
+    e = big.blend(e + f64x4::ONE, e);
+    // ln m = 2 atanh s, s = (m - 1)/(m + 1), |s| <= 0.1716: terms to s^19
+    // leave less than 1e-17.
+    let s = (m - f64x4::ONE) / (m + f64x4::ONE);
+    let s2 = s * s;
+    let mut series = f64x4::splat(1.0 / 19.0);
+    for k in [17.0, 15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0] {
+        series = series * s2 + f64x4::splat(1.0 / k);
+    }
+    let ln_m = f64x4::splat(2.0) * s * series;
+    // y = 0.687 log2 x as y_hi + y_lo: 0.687 split so that 0.687_hi e is
+    // exact (20 bits times an 11-bit exponent), which keeps the rounding of
+    // y (up to 27 at x = 1e-12) out of r.
+    const C: f64 = 0.687;
+    const C_HI: f64 = 720_371.0 / 1_048_576.0; // 0.687 truncated to 20 bits
+    let y_hi = f64x4::splat(C_HI) * e;
+    let y_lo = f64x4::splat(C - C_HI) * e
+        + f64x4::splat(C) * ln_m * f64x4::splat(std::f64::consts::LOG2_E);
+    let shifted = (y_hi + y_lo) + f64x4::splat(ROUND);
+    let n = shifted - f64x4::splat(ROUND);
+    let r = ((y_hi - n) + y_lo) * f64x4::splat(std::f64::consts::LN_2);
+    // e^r, |r| <= 0.347: terms to r^13/13! leave less than 1e-17.
+    let mut p = f64x4::splat(1.0 / 6_227_020_800.0);
+    for k in [
+        479_001_600.0,
+        39_916_800.0,
+        3_628_800.0,
+        362_880.0,
+        40_320.0,
+        5040.0,
+        720.0,
+        120.0,
+        24.0,
+        6.0,
+        2.0,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + f64x4::splat(1.0 / k);
+    }
+    // 2^n from n's integer bits, added to the exponent field.
+    // (shifted and ROUND share their exponent, so their bits differ by n.)
+    let n_int = cast::<_, i64x4>(shifted) - cast::<_, i64x4>(f64x4::splat(ROUND));
+    let scaled: i64x4 = cast::<_, i64x4>(p) + (n_int << 52);
+    cast(scaled)
 }
 
 /// The three Stokes numbers of a particle size.
@@ -84,5 +182,47 @@ mod tests {
         let slip = gas.kinematic_viscosity_m2_s / 5e-6;
         let ratio = relaxation_time(5e-6, 2250.0, slip, &gas) / s.relaxation_time_s;
         assert!((ratio - 1.0 / 1.15).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fast_power_is_within_its_bound() {
+        // Log-spaced points over 1e-12..1e6 and the exact powers of two,
+        // against libm's pow (correctly rounded to within 1 ulp, ~1.1e-16).
+        let mut worst = 0.0f64;
+        let mut xs: Vec<f64> = (0..200_000)
+            .map(|i| 10f64.powf(-12.0 + 18.0 * i as f64 / 199_999.0))
+            .collect();
+        xs.extend((-40..20).map(|k| 2f64.powi(k)));
+        for c in xs.chunks(4) {
+            let mut lanes = [c[0]; 4];
+            lanes[..c.len()].copy_from_slice(c);
+            let got = pow_0687(f64x4::from(lanes)).to_array();
+            for (x, g) in lanes.iter().zip(got) {
+                let exact = x.powf(0.687);
+                worst = worst.max((g / exact - 1.0).abs());
+            }
+        }
+        assert!(worst < 4.5e-16, "largest relative error {worst:e}");
+        assert_eq!(pow_0687(f64x4::splat(1.0)).to_array()[0], 1.0);
+        // Zero and the smallest values leave the drag factor at exactly 1.
+        for x in [0.0, 1e-300, 5e-324, 1e-30] {
+            let p = pow_0687(f64x4::splat(x)).to_array()[0];
+            assert!(p < 1e-20 && 1.0 + 0.15 * p == 1.0, "{x:e}: {p:e}");
+        }
+    }
+
+    #[test]
+    fn batched_relaxation_times_equal_the_scalar_formula() {
+        let gas = Gas::air(773.15, P_ATM_PA);
+        let d = f64x4::from([2e-6, 5e-6, 9e-6, 20e-9]);
+        let slip = f64x4::from([0.0, 0.03, 1.5, 0.2]);
+        let got = relaxation_times(d, 2250.0, slip, &gas).to_array();
+        for (k, (&d, &w)) in d.as_array_ref().iter().zip(slip.as_array_ref()).enumerate() {
+            let re = w * d / gas.kinematic_viscosity_m2_s;
+            let expect = 2250.0 * d * d * cunningham(d, gas.mean_free_path_m)
+                / (18.0 * gas.dynamic_viscosity_pa_s * (1.0 + 0.15 * re.powf(0.687)));
+            assert!((got[k] / expect - 1.0).abs() < 1e-15, "lane {k}");
+            assert_eq!(got[k], relaxation_time(d, 2250.0, w, &gas));
+        }
     }
 }

@@ -327,7 +327,8 @@ impl Dns {
     pub fn seen(&mut self, p: ParticleView, vel: &mut [Vec3], us: &mut [Vec3], tau: &mut [f64]) {
         let model = &*self;
         seen_in_field(p, vel, us, tau, model.tracer, |x, v, d| {
-            model.toward(x, v, d)
+            let lanes = [0, 1, 2, 3].map(|j| model.toward(&x[j], &v[j], d[j]));
+            (lanes.map(|l| l.0), lanes.map(|l| l.1))
         });
         self.advance();
     }
