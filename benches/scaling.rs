@@ -21,10 +21,14 @@
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
+use sootpath::fluid::path::exp_m1;
+use sootpath::physics::drag::relaxation_times;
+use sootpath::physics::gas::{Gas, P_ATM_PA};
 use sootpath::rng::{Purpose, Streams};
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
+use wide::f64x4;
 
 const BIN: &str = env!("CARGO_BIN_EXE_sootpath");
 const BASELINE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/paper/baseline.toml");
@@ -177,34 +181,43 @@ fn medians(runs: usize, f: impl Fn() -> Measure) -> Medians {
 
 /// The wall time, s, of the libm and random work alone that the baseline's
 /// fluid model asks of every particle-step, at N = 1e5 over 100 steps on
-/// `threads` threads: three normal draws from the particle's own stream, the
-/// Schiller-Naumann pow of its slip Reynolds number and the expm1 of its
-/// exact response, reading and writing one f64 per particle (a lower bound on
-/// the fluid stage with these generators and libm). Median of `runs`.
+/// `threads` threads: three normal draws from the particle's own stream and,
+/// four particles at a time, the relaxation time (Schiller-Naumann
+/// x^0.687) and the e^x - 1 of the exact response, reading and writing one
+/// f64 per particle (a lower bound on the fluid stage with these generators
+/// and this arithmetic). Median of `runs`.
 fn fluid_floor(threads: usize, runs: usize) -> f64 {
     const N: usize = 100_000;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .expect("thread pool");
-    // Slip Reynolds numbers and dt/tau_p of the baseline's order.
-    let re: Vec<f64> = (0..N).map(|k| 1e-3 + 1e-7 * k as f64).collect();
+    let gas = Gas::air(293.15, P_ATM_PA);
+    // Slips of the baseline's order, m/s.
+    let slip: Vec<f64> = (0..N).map(|k| 1e-3 + 1e-8 * k as f64).collect();
     let mut out = vec![0.0f64; N];
     let once = |out: &mut Vec<f64>| {
         let started = Instant::now();
         for step in 0..100u64 {
             let streams = Streams::new(1, Purpose::FluidVelocity, step);
             out.par_chunks_mut(1024)
-                .zip(re.par_chunks(1024))
+                .zip(slip.par_chunks(1024))
                 .enumerate()
-                .for_each(|(c, (out, re))| {
-                    for (k, (o, &re)) in out.iter_mut().zip(re).enumerate() {
-                        let mut rng = streams.get((c * 1024 + k) as u64);
-                        let xi: [f64; 3] = std::array::from_fn(|_| rng.sample(StandardNormal));
+                .for_each(|(c, (out, slip))| {
+                    for (k, (o, w)) in out.chunks_mut(4).zip(slip.chunks(4)).enumerate() {
+                        let mut xi = [0.0; 4];
+                        for (j, x) in xi.iter_mut().enumerate().take(o.len()) {
+                            let mut rng = streams.get((c * 1024 + 4 * k + j) as u64);
+                            *x = (0..3).map(|_| rng.sample::<f64, _>(StandardNormal)).sum();
+                        }
                         // The last result enters at 1e-300 of itself so that
                         // nothing is hoisted out of the steps.
-                        let re = re + 1e-300 * *o;
-                        *o = xi[0] + xi[1] + xi[2] + re.powf(0.687) + (-30.0 * re).exp_m1();
+                        let w = f64x4::from(std::array::from_fn(|j| {
+                            w[j.min(w.len() - 1)] + 1e-300 * o[j.min(o.len() - 1)]
+                        }));
+                        let tau = relaxation_times(f64x4::splat(5e-6), 2250.0, w, &gas);
+                        let r = f64x4::from(xi) + tau + exp_m1(f64x4::splat(-5e-6) / tau);
+                        o.copy_from_slice(&r.to_array()[..o.len()]);
                     }
                 });
         }
@@ -278,7 +291,7 @@ fn main() {
         .map_or(0.0, |s| s.1);
     let outside = wall - base.stepping;
     println!(
-        "  floor: the fluid model's draws, pow and expm1 alone take {floor:.3} s; with the \
+        "  floor: the fluid model's draws, relaxation times and e^x - 1 alone take {floor:.3} s; with the \
          serial contacts ({contacts:.3} s) and the time outside the step ({outside:.3} s) that is \
          {:.3} s before any pair search, sort or end positions",
         floor + contacts + outside
@@ -369,7 +382,15 @@ fn main() {
 /// 1 mm box would, so the population changes less on the way (4 % merged
 /// against 20 %).
 fn time_to_answer(threads: usize, runs: usize, out: &Path) {
-    let edge = 1.7e-3;
+    answer_route(threads, runs, out, 1.7e-3);
+    answer_route(threads, runs, out, 1e-3);
+}
+
+/// One route of `time_to_answer`: the baseline's number density in a box of
+/// `edge` m. The 1 mm box is the baseline's own, where the 10,000
+/// collisions take about 0.9 s of gas time and a fifth of the particles
+/// merge on the way.
+fn answer_route(threads: usize, runs: usize, out: &Path, edge: f64) {
     // The baseline case's 50000 particles per mm^3.
     let n = (5e4 * (edge / 1e-3_f64).powi(3)).round() as u64;
     let mut walls = Vec::new();

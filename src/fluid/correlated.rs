@@ -78,6 +78,10 @@ pub struct FieldAt {
     n: [[i32; 3]; 13],
     c: [Vec3; 13],
     s: [Vec3; 13],
+    /// c and s with each component in all four lanes, for the four-lane sum
+    /// (read from memory rather than broadcast once per batch).
+    c_lanes: [[f64x4; 3]; 13],
+    s_lanes: [[f64x4; 3]; 13],
 }
 
 /// The settings of the field.
@@ -222,6 +226,8 @@ impl CorrelatedField {
             n: DIRECTIONS,
             c: [Vec3::zeros(); 13],
             s: [Vec3::zeros(); 13],
+            c_lanes: [[f64x4::ZERO; 3]; 13],
+            s_lanes: [[f64x4::ZERO; 3]; 13],
         };
         for m in &self.modes {
             // Each mode in its direction's slot: the phases are those of DIRECTIONS.
@@ -236,6 +242,8 @@ impl CorrelatedField {
                 f.s[k] += m.pol[p] * (m.b[p] * cw - m.a[p] * sw);
             }
         }
+        f.c_lanes = f.c.map(|c| [0, 1, 2].map(|i| f64x4::splat(c[i])));
+        f.s_lanes = f.s.map(|s| [0, 1, 2].map(|i| f64x4::splat(s[i])));
         f
     }
 }
@@ -347,9 +355,9 @@ impl FieldAt {
     fn velocity_lanes(&self, x: &[Vec3; 4]) -> [f64x4; 3] {
         let ph = phases(self.k0, x);
         let mut u = [f64x4::ZERO; 3];
-        for ((c, s), (cos, sin)) in self.c.iter().zip(&self.s).zip(ph) {
+        for ((c, s), (cos, sin)) in self.c_lanes.iter().zip(&self.s_lanes).zip(ph) {
             for i in 0..3 {
-                u[i] += f64x4::splat(c[i]) * cos + f64x4::splat(s[i]) * sin;
+                u[i] += c[i] * cos + s[i] * sin;
             }
         }
         u
