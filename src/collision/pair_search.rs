@@ -177,11 +177,13 @@ impl Default for PairSearch {
 /// find), small enough that a smooth flow varies little across one. In a
 /// correlated run the relative displacement over a step is about
 /// |grad u| dt of the separation (0.05-0.3 at dt = 1e-3 s at the baseline),
-/// so the spread grows with the block. At the correlated baseline
-/// (dt = 1e-3 s, N = 5e4, 50 steps, callgrind) 3 takes 10 % fewer
-/// instructions a step than 2 and 3 % fewer than 4: smaller blocks cost
-/// more to measure than their tighter reach saves in the pair search.
-const BLOCK: usize = 3;
+/// so the spread grows with the block: 2 cut the correlated baseline's step
+/// by half (cells and pairs together), 1 and 4 by less (measured at
+/// dt = 1e-3 s, N = 5e4 and 2.5e5). 3 takes 10 % fewer instructions than 2
+/// (callgrind, 50 steps) but more wall time: its wider reach sends more
+/// pairs to the narrow phase (cells and pairs 2.8-3.8 s against 2.4-3.4 s
+/// over 10,000 collisions of the correlated baseline at dt = 1e-3 s).
+const BLOCK: usize = 2;
 
 /// The blocks of cells of one grid, each with its reference motion.
 #[derive(Debug, Default)]
