@@ -18,6 +18,7 @@ use crate::input::config::{
 };
 use crate::lineage::Lineage;
 use crate::output::csv_text::decimal_multiple;
+use crate::output::kernel::KernelSampler;
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::brownian::{
@@ -971,6 +972,8 @@ pub struct RunResult {
     pub lineage: Lineage,
     /// ParaView snapshots; empty unless `output.vtk_interval_s` > 0.
     pub particle_snapshots: Vec<ParticleSnapshot>,
+    /// Ghost runs: what the collision kernel is measured from.
+    pub kernel: Option<KernelSampler>,
     pub threads: usize,
     pub wall_time_s: f64,
     /// The command line of the process that ran it (for summary.json).
@@ -1054,6 +1057,9 @@ struct Record {
     /// The counts at the last sample.
     last: Counts,
     snapshotter: Option<Snapshotter>,
+    /// Ghost runs: the collision kernel's shell samples (docs/dns.md section 8).
+    #[serde(default)]
+    kernel: Option<KernelSampler>,
 }
 
 /// A run in progress: the simulation and its record.
@@ -1184,6 +1190,18 @@ fn run_in_pool(
     // all read the same initial diameters.
     let diameters = initial_diameters(case);
     let resolved = resolve_sized(case, &diameters)?;
+    // The real number density the kernel's rate is set at: the case's own
+    // box, before `dns` replaces its edge.
+    let real_density = match case.kernel.and_then(|k| k.number_density_per_m3) {
+        Some(n) => (n, "kernel.number_density_per_m3".to_string()),
+        None => (
+            case.particles.count() as f64 / case.domain.edge_m.powi(3),
+            format!(
+                "particles.count over domain.edge_m^3 of the case as given, {:e} m",
+                case.domain.edge_m
+            ),
+        ),
+    };
     // `dns` replaced the box edge: the run and its outputs read the new one.
     let dns_case = resolved.dns.map(|d| {
         let mut c = case.clone();
@@ -1239,7 +1257,10 @@ fn run_in_pool(
     if let Some(s) = &mut snapshotter {
         s.take(&sim, steps);
     }
+    let kernel =
+        KernelSampler::for_run(case, &initial_diameters, real_density).map_err(RunError)?;
     let record = Record {
+        kernel,
         samples: vec![sample(&sim, &Counts::default())],
         snapshots: vec![snapshot(&sim, origin, width)],
         last: sim.counts,
@@ -1324,6 +1345,10 @@ fn continue_run(
         if let Some(s) = &mut record.snapshotter {
             s.take(sim, last);
         }
+        if let Some(k) = &mut record.kernel {
+            let p = &sim.particles;
+            k.after_step(sim.step, &p.id, &p.pos, &p.vel, sim.settings.bx.edge);
+        }
         if sim.step.is_multiple_of(every) || sim.step == last {
             record.samples.push(sample(sim, &record.last));
             record.snapshots.push(snapshot(sim, origin, width));
@@ -1370,6 +1395,7 @@ fn continue_run(
         bin_width_m: width,
         lineage,
         particle_snapshots: record.snapshotter.map(|s| s.snapshots).unwrap_or_default(),
+        kernel: record.kernel,
         threads: control.threads,
         wall_time_s: started.elapsed().as_secs_f64(),
         command_line: std::env::args_os()

@@ -12,4 +12,5 @@ pub mod detection;
 pub mod encounters;
 pub mod outcome;
 pub mod pair_search;
+pub mod shell_pairs;
 pub mod stochastic_cells;

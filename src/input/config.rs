@@ -38,6 +38,48 @@ pub struct Case {
     pub forces: ForcesSpec,
     #[serde(default)]
     pub output: OutputSpec,
+    /// The collision-kernel statistics of a ghost run (docs/dns.md section 8);
+    /// absent: their defaults, in every ghost run with trajectory detection.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<KernelSpec>,
+}
+
+/// The keys of `kernel`: how g(R) and <|w_r|> at contact are sampled.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KernelSpec {
+    /// Shell width dR over the contact distance R, dimensionless (0 < dR/R <= 0.25).
+    #[serde(default = "default_shell_width")]
+    pub shell_width_over_r: f64,
+    /// Simulated time between shell samples, s; 0 = every step.
+    #[serde(default)]
+    pub sample_interval_s: f64,
+    /// Contacts and samples from this time on (a stationary window), s.
+    #[serde(default)]
+    pub start_time_s: f64,
+    /// The real number density the kernel sets the rate at, per m^3; absent:
+    /// the case's particles.count over domain.edge_m^3 (before `dns` replaces the edge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub number_density_per_m3: Option<f64>,
+}
+
+/// dR / R = 0.02: the bias of <|w_r|> ~ r across the shell is dR/(2R) = 1 %,
+/// while the shell still holds enough pairs (docs/dns.md section 8).
+pub const DEFAULT_SHELL_WIDTH_OVER_R: f64 = 0.02;
+
+fn default_shell_width() -> f64 {
+    DEFAULT_SHELL_WIDTH_OVER_R
+}
+
+impl Default for KernelSpec {
+    fn default() -> Self {
+        KernelSpec {
+            shell_width_over_r: DEFAULT_SHELL_WIDTH_OVER_R,
+            sample_interval_s: 0.0,
+            start_time_s: 0.0,
+            number_density_per_m3: None,
+        }
+    }
 }
 
 fn schema_version() -> u32 {
@@ -1007,6 +1049,7 @@ impl Case {
         self.validate_correlated(origin)?;
         self.validate_dns(origin)?;
         self.validate_forces(origin)?;
+        self.validate_kernel(origin)?;
         let c = &self.collision;
         if p.placement == Placement::Poisson && !c.ghost {
             return Err(err(
@@ -1271,6 +1314,91 @@ impl Case {
                 }
             ),
         })
+    }
+
+    /// The keys of `kernel`, where a kernel is measured.
+    fn validate_kernel(&self, origin: &str) -> Result<(), CaseError> {
+        let Some(k) = &self.kernel else {
+            return Ok(());
+        };
+        let err = |key: &str, value: String, expected: String| CaseError {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message: format!("value {value} is invalid: expected {expected}"),
+        };
+        if !self.collision.ghost {
+            return Err(err(
+                "kernel",
+                "(a table)".into(),
+                "no table without collision.ghost = true: the kernel is measured on ghost particles, which \
+                 pass through each other; merging particles change the population the kernel is for"
+                    .into(),
+            ));
+        }
+        if self.collision.detection != Detection::Trajectory {
+            return Err(err(
+                "kernel",
+                "(a table)".into(),
+                format!(
+                    "no table with collision.detection = {:?}: ghost contacts are counted on the exact paths of \
+                     \"trajectory\" detection only",
+                    format!("{:?}", self.collision.detection).to_lowercase()
+                ),
+            ));
+        }
+        let f = k.shell_width_over_r;
+        if !(f.is_finite() && f > 0.0 && f <= 0.25) {
+            return Err(err(
+                "kernel.shell_width_over_r",
+                num(f),
+                "a shell width dR/R with 0 < dR/R <= 0.25 (a thin shell outside contact; default 0.02)".into(),
+            ));
+        }
+        let (dt, end) = (self.run.dt_s, self.run.end_time_s);
+        let s = k.start_time_s;
+        if !(s.is_finite() && s >= 0.0 && s < end) {
+            return Err(err(
+                "kernel.start_time_s",
+                num(s),
+                format!(
+                    "a start time in s from 0 to below run.end_time_s = {}",
+                    num(end)
+                ),
+            ));
+        }
+        let i = k.sample_interval_s;
+        if !(i.is_finite() && (i == 0.0 || i >= dt * (1.0 - 1e-9))) {
+            return Err(err(
+                "kernel.sample_interval_s",
+                num(i),
+                format!(
+                    "0 (every step) or an interval in s of at least run.dt_s = {}",
+                    num(dt)
+                ),
+            ));
+        }
+        if i > 0.5 * (end - s) {
+            return Err(err(
+                "kernel.sample_interval_s",
+                num(i),
+                format!(
+                    "an interval in s of at most half the sampled window (run.end_time_s - kernel.start_time_s = {}), \
+                     so that there are at least two samples for an interval",
+                    num(end - s)
+                ),
+            ));
+        }
+        if let Some(n) = k.number_density_per_m3 {
+            if !(n.is_finite() && n > 0.0) {
+                return Err(err(
+                    "kernel.number_density_per_m3",
+                    num(n),
+                    "a positive finite number density per m^3 (the real particles' the kernel sets the rate at)"
+                        .into(),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The keys of `motion.dns`, and the detection it needs.

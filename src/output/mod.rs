@@ -2,6 +2,7 @@
 //! then renamed) and the ParaView (VTK) files. May use the step and below.
 
 pub mod csv_text;
+pub mod kernel;
 pub mod rates;
 pub mod run_dir;
 pub mod vtk;

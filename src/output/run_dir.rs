@@ -844,7 +844,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             theory[key] = json!(v);
         }
     }
-    json!({
+    let mut out = json!({
         "case": r.case,
         "gas": {
             "temperature_k": gas.temperature_k,
@@ -929,7 +929,12 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "commit": crate::GIT_COMMIT,
             "command_line": r.command_line,
         },
-    })
+    });
+    // Ghost runs only (docs/dns.md section 8).
+    if let Some(k) = crate::output::kernel::summary(r) {
+        out["kernel"] = k;
+    }
+    out
 }
 
 #[cfg(test)]
