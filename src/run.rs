@@ -18,7 +18,7 @@ use crate::input::config::{
 };
 use crate::lineage::Lineage;
 use crate::output::csv_text::decimal_multiple;
-use crate::output::kernel::KernelSampler;
+use crate::output::kernel::{KernelSampler, ReferenceSpeed};
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::brownian::{
@@ -435,6 +435,7 @@ fn correlated_model(
             edge / eta
         ));
     }
+    warnings.extend(correlated_inertia_warning(case, turbulence, &drag.gas));
     let accel = match (m.box_acceleration, m.box_acceleration_m_s2) {
         (false, _) => BoxAcceleration::Off,
         (true, Some(a)) => BoxAcceleration::Fixed(Vec3::new(a[0], a[1], a[2])),
@@ -478,6 +479,37 @@ fn correlated_model(
         drag,
         turbulence.u_rms_m_s,
     )
+}
+
+/// Above this St = tau_p/tau_eta `correlated` misses the clustering and the
+/// relative velocity of inertial particles: in validation/dns (kernel-32.md,
+/// R = 0.17 eta, Re_lambda 28) its ghost kernel over dns's was 0.92 at St
+/// 0.05, 0.85 at 0.1, 0.60 at 0.2 and 0.13 at 0.5, with tracers alike (0.96).
+pub const CORRELATED_MAX_STOKES: f64 = 0.05;
+
+/// `correlated` with particles of St_eta above [`CORRELATED_MAX_STOKES`]
+/// (the larger size class; none for tracers).
+fn correlated_inertia_warning(case: &Case, t: &Turbulence, gas: &Gas) -> Option<String> {
+    if case.motion.tracer {
+        return None;
+    }
+    // The first class's diameter (a lognormal's median) and the second's.
+    let p = &case.particles;
+    let d = p
+        .second
+        .as_ref()
+        .map_or(0.0, |s| s.diameter_m)
+        .max(p.diameter_m());
+    let st = relaxation_time(d, case.particles.density_kg_m3, 0.0, gas) / t.kolmogorov_time_s;
+    (st > CORRELATED_MAX_STOKES).then(|| {
+        format!(
+            "motion.model = \"correlated\": the largest particles ({d:.3e} m) have St = tau_p/tau_eta = {st:.3}, \
+             above {CORRELATED_MAX_STOKES}; the field of a 3-eta box misses the clustering and relative velocity \
+             of inertial particles, and against dns its ghost kernel was 15 % low at St 0.1, 40 % at 0.2 and \
+             8 times at 0.5 (validation/dns/kernel-32.md); motion.model = \"dns\" with collision.ghost = true \
+             measures the kernel"
+        )
+    })
 }
 
 pub fn resolve(case: &Case) -> Result<Resolved, RunError> {
@@ -1257,8 +1289,21 @@ fn run_in_pool(
     if let Some(s) = &mut snapshotter {
         s.take(&sim, steps);
     }
-    let kernel =
-        KernelSampler::for_run(case, &initial_diameters, real_density).map_err(RunError)?;
+    let reference = {
+        let (m, t) = (&resolved.settings.motion, &resolved.turbulence);
+        let nu = resolved.settings.gas.kinematic_viscosity_m2_s;
+        match case.motion.model {
+            MotionModel::Correlated | MotionModel::Dns => {
+                ReferenceSpeed::Shear((t.epsilon_m2_s3 / nu).sqrt())
+            }
+            MotionModel::Langevin | MotionModel::Ballistic => {
+                ReferenceSpeed::Speed(m.velocity_std())
+            }
+            MotionModel::Still => ReferenceSpeed::None,
+        }
+    };
+    let kernel = KernelSampler::for_run(case, &initial_diameters, real_density, reference)
+        .map_err(RunError)?;
     let record = Record {
         kernel,
         samples: vec![sample(&sim, &Counts::default())],

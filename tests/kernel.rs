@@ -279,3 +279,92 @@ fn bad_kernel_keys_are_refused_by_name() {
         "{e}"
     );
 }
+
+/// Ghost tracers in a 16^3 dns box: the block is there, the same for 1 and
+/// 3 threads, and the same after a checkpoint and resume.
+#[test]
+fn a_dns_kernel_is_the_same_for_any_thread_count_and_after_a_resume() {
+    use sootpath::run::{resume, run_observed, Checkpoint, RunControl};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let c = case(
+        "cases/paper/baseline.toml",
+        &[
+            "motion.model=\"dns\"",
+            "motion.dns.grid=16",
+            "motion.dns.spin_up_eddy_times=0.5",
+            "motion.tracer=true",
+            "particles.count=5000",
+            "particles.diameter_m=1e-4",
+            "domain.edge_m=0.02",
+            "particles.placement=\"poisson\"",
+            "collision.ghost=true",
+            "run.dt_s=1e-3",
+            "run.end_time_s=0.02",
+            "run.checkpoint_interval_s=4e-3",
+            "kernel.shell_width_over_r=0.25",
+            "kernel.start_time_s=5e-3",
+        ],
+    );
+    let one = kernel_of(&c, 1);
+    assert!(num(&one, "shell_pairs_sampled") > 0.0, "{one}");
+    assert!(num(&one, "contacts") > 0.0, "{one}");
+    assert_eq!(one, kernel_of(&c, 3));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.checkpoint.json");
+    let stop = AtomicBool::new(false);
+    let control = RunControl {
+        checkpoint: Some(&path),
+        threads: 2,
+        progress: false,
+        interrupt: Some(&stop),
+    };
+    run_observed(&c, &control, &mut |sim| {
+        if sim.step == 11 {
+            stop.store(true, Ordering::Relaxed);
+        }
+    })
+    .err()
+    .expect("the run was interrupted");
+    let control = RunControl {
+        checkpoint: None,
+        threads: 1,
+        progress: false,
+        interrupt: None,
+    };
+    let resumed = resume(Checkpoint::read(&path).unwrap(), &control).unwrap();
+    let k = sootpath::output::run_dir::summary(&resumed)["kernel"].clone();
+    assert_eq!(k, one);
+}
+
+/// validation/dns/kernel-32.md: `correlated` falls behind dns above St 0.05,
+/// so a case with inertia beyond it is warned about; tracers and the
+/// paper's 5 um particles (St 0.008) are not.
+#[test]
+fn correlated_warns_where_inertia_takes_it_away_from_dns() {
+    let warnings = |extra: &[&str]| {
+        let mut o = vec!["motion.model=\"correlated\""];
+        o.extend_from_slice(extra);
+        sootpath::run::resolve(&case("cases/paper/baseline.toml", &o))
+            .unwrap()
+            .warnings
+    };
+    let inertia = |w: &[String]| w.iter().any(|s| s.contains("St = tau_p/tau_eta"));
+    let heavy = warnings(&[
+        "particles.diameter_m=1e-4",
+        "particles.count=100",
+        "domain.edge_m=2e-3",
+        "particles.density_kg_m3=143",
+    ]);
+    assert!(inertia(&heavy), "{heavy:?}");
+    assert!(
+        heavy.iter().any(|s| s.contains("St = tau_p/tau_eta = 0.2")),
+        "{heavy:?}"
+    );
+    assert!(!inertia(&warnings(&[])));
+    assert!(!inertia(&warnings(&[
+        "particles.diameter_m=1e-4",
+        "particles.count=100",
+        "domain.edge_m=2e-3",
+        "motion.tracer=true"
+    ])));
+}

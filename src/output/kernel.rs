@@ -32,6 +32,27 @@ struct Acc {
     sum_abs_wr: f64,
 }
 
+/// The default sampling interval keeps at least this many samples in the window.
+pub const MIN_SAMPLES: u64 = 100;
+
+/// The first step sampled: the first at or after `kernel.start_time_s`, and not step 0.
+fn first_step_of(spec: &KernelSpec, dt: f64) -> u64 {
+    ((spec.start_time_s / dt * (1.0 - 1e-12)).ceil() as u64).max(1)
+}
+
+/// The speed at which pairs near contact approach or part, which sets how
+/// long one stays in the shell, for the default sampling interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReferenceSpeed {
+    /// The smallest eddies' shear (eps/nu)^1/2, 1/s: times the contact
+    /// distance (`correlated`, `dns`).
+    Shear(f64),
+    /// A velocity scale, m/s (`langevin`, `ballistic`: the per-component std).
+    Speed(f64),
+    /// None known (`still`): every step.
+    None,
+}
+
 /// What a ghost run accumulates for its kernel as it goes.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct KernelSampler {
@@ -77,6 +98,7 @@ impl KernelSampler {
         case: &Case,
         diameters: &[f64],
         number_density: (f64, String),
+        reference: ReferenceSpeed,
     ) -> Result<Option<KernelSampler>, String> {
         if !case.collision.ghost {
             return Ok(None);
@@ -114,12 +136,30 @@ impl KernelSampler {
         }
         let dt = case.run.dt_s;
         let steps = case.steps();
+        // By default the steps a pair at the reference speed takes to cross
+        // the shell of the smallest contact distance: samples closer than
+        // that see the same pairs again.
         let every = if spec.sample_interval_s > 0.0 {
             ((spec.sample_interval_s / dt).round() as u64).max(1)
         } else {
-            1
+            let r_min = distinct.first().copied().unwrap_or(0.0);
+            let speed = match reference {
+                ReferenceSpeed::Shear(s) => s * r_min,
+                ReferenceSpeed::Speed(v) => v,
+                ReferenceSpeed::None => f64::INFINITY,
+            };
+            let crossing = spec.shell_width_over_r * r_min / speed;
+            let k = (crossing / dt).floor();
+            // ... but at least MIN_SAMPLES samples where the window has that many steps.
+            let window_steps = steps.saturating_sub(first_step_of(&spec, dt)) + 1;
+            let most = (window_steps / MIN_SAMPLES).max(1);
+            if k.is_finite() && k >= 1.0 {
+                (k as u64).min(most)
+            } else {
+                1
+            }
         };
-        let first_step = ((spec.start_time_s / dt * (1.0 - 1e-12)).ceil() as u64).max(1);
+        let first_step = first_step_of(&spec, dt);
         let planned = if steps >= first_step {
             (steps - first_step) / every + 1
         } else {

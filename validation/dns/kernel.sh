@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# The collision kernel of ghost particles in `motion.model = "dns"` and
+# `correlated` (docs/dns.md section 8): the baseline gas (eta = 0.575 mm,
+# tau_eta = 21.9 ms), particles of 100 um (R = d = 0.174 eta), gravity off,
+# Poisson placement, dt = 1e-3 s (0.046 tau_eta); the kernel block's counted
+# and kinematic Gamma, g(R) and <|w_r|> from t = 5 tau_eta (0.11 s) to the end.
+#   dns tracers (motion.tracer) and inertial particles at St = tau_p/tau_eta
+#   0.05, 0.1, 0.2, 0.5, 1, 2 (the density sets tau_p at fixed R/eta), at grid N;
+#   correlated (a 3-eta box of its own; with --grid 32 only) for tracers and
+#   St 0.05-0.5.
+# Each run's summary.json goes to $DNS_WORK/kernel-N/<name>/; kernel.py
+# tabulates them into kernel-N.md (with --update next to this script).
+# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--reuse]
+# (another --diameter than 1e-4 m: dns only, results as kernel-N-dD; --reuse keeps
+# the runs whose summary.json is there)
+# (--update also redraws kernel.svg from every kernel-N.json here).
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+update="" reuse="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --update) update=1; shift ;;
+        --grid) grid="$2"; shift 2 ;;
+        --count) count="$2"; shift 2 ;;
+        --time) t_end="$2"; shift 2 ;;
+        --only) only="$2"; shift 2 ;;
+        --st) st_list="$2"; shift 2 ;;
+        --diameter) diameter="$2"; shift 2 ;;
+        --reuse) reuse=1; shift ;;
+        *) echo "usage: $0 [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST']" >&2; exit 2 ;;
+    esac
+done
+source "$root/validation/bin.sh"
+sootpath_bin "$root"
+work="${DNS_WORK:-$(mktemp -d)}"
+label=$grid
+[ "$diameter" = 1e-4 ] || label="$grid-d$diameter"
+out="$work/kernel-$label"
+mkdir -p "$out"
+base="$root/cases/paper/baseline.toml"
+common=(--set collision.ghost=true --set 'particles.placement="poisson"' --set particles.diameter_m=$diameter
+        --set run.dt_s=1e-3 --set "run.end_time_s=$t_end" --set kernel.start_time_s=0.11
+        --set kernel.sample_interval_s=2e-3 --set output.write_events=false --set output.interval_s=0.05)
+run() {
+    local name=$1; shift
+    if [ -n "$reuse" ] && [ -f "$out/$name/summary.json" ]; then return; fi
+    local t0=$(date +%s)
+    nice -n 10 "$bin" run "$base" --out "$out/$name" --force --quiet "${common[@]}" "$@" 2>"$out/$name.log" || {
+        echo "run $name failed:" >&2; cat "$out/$name.log" >&2; exit 1; }
+    echo "$name: $(( $(date +%s) - t0 )) s" | tee -a "$out/times.txt"
+}
+density_for() {
+    python3 - "$out/$1/summary.json" "$2" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+st = float(sys.argv[2])
+# St scales with rho at fixed d (tau_p = rho d^2 C_c / (18 mu), zero slip).
+print(f"{st / s['stokes']['kolmogorov'] * s['case']['particles']['density_kg_m3']:.6g}")
+PY
+}
+[ -n "$reuse" ] || : > "$out/times.txt"
+dns=(--set 'motion.model="dns"' --set "motion.dns.grid=$grid" --set "motion.dns.field_file=\"$work/field-$grid.dns\""
+     --set "particles.count=$count" --set domain.edge_m=0.1)
+if [ "$only" != correlated ]; then
+    run dns-tracer "${dns[@]}" --set motion.tracer=true
+    for st in $st_list; do
+        rho=$(density_for dns-tracer "$st")
+        run "dns-st$st" "${dns[@]}" --set "particles.density_kg_m3=$rho"
+    done
+fi
+if [ "$only" != dns ] && [ "$grid" = 32 ] && [ "$diameter" = 1e-4 ]; then
+    # A 3-eta box (1.725 mm) of its own, the largest correlated represents;
+    # 1000 particles (volume fraction 0.10, Poisson ghosts pass through each other).
+    cor=(--set 'motion.model="correlated"' --set particles.count=1000 --set domain.edge_m=1.725e-3)
+    run cor-tracer "${cor[@]}" --set motion.tracer=true
+    for st in $cor_st_list; do
+        rho=$(density_for cor-tracer "$st")
+        run "cor-st$st" "${cor[@]}" --set "particles.density_kg_m3=$rho"
+    done
+fi
+(cd "$here" && python3 kernel.py "$out" "$label") > "$out/kernel-$label.md"
+cat "$out/kernel-$label.md"
+if [ -n "$update" ]; then
+    cp "$out/kernel-$label.md" "$out/kernel-$label.json" "$here/"
+    (cd "$here" && python3 kernel_figure.py kernel.svg kernel-*.json)
+fi
