@@ -368,3 +368,27 @@ fn correlated_warns_where_inertia_takes_it_away_from_dns() {
         "motion.tracer=true"
     ])));
 }
+
+/// Ghost runs where a kernel per size pair has no meaning say why instead.
+#[test]
+fn ghost_runs_without_a_kernel_say_why() {
+    let note = |extra: &[&str]| {
+        let mut o = vec![
+            "collision.ghost=true",
+            "particles.placement=\"poisson\"",
+            "domain.edge_m=2e-3",
+            "run.end_time_s=1e-4",
+        ];
+        o.extend_from_slice(extra);
+        let k = kernel_of(&case(KINETIC_CASE, &o), 2);
+        assert!(k.get("gamma_m3_s").is_none(), "{k}");
+        k["note"].as_str().unwrap().to_string()
+    };
+    let n = note(&["collision.detection=\"stochastic\""]);
+    assert!(n.contains("trajectory detection only"), "{n}");
+    let n = note(&[
+        "particles.size_distribution=\"lognormal\"",
+        "particles.geometric_std=1.3",
+    ]);
+    assert!(n.contains("distinct initial diameters"), "{n}");
+}

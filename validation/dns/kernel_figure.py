@@ -18,8 +18,9 @@ for k, f in enumerate(files):
     if cor:
         series.append((f"correlated, 3 eta box, R/eta {cor[0]['r_over_eta']:.2f}", "#ff7f0e", "s", cor))
 
-W, H = 900, 380
-panels = [("g", "g_ci95", "g(R) at contact"), ("gamma_over_st", "gamma_over_st_ci95", "Gamma / Gamma_ST (counted)")]
+W, H = 900, 440
+panels = [("g", "g_ci95", "g(R) at contact", False),
+          ("gamma_over_st", "gamma_over_st_ci95", "Gamma / Gamma_ST (counted; log)", True)]
 pw, ph, left, top = 330, 260, 80, 40
 # St axis: tracers (St = 0) drawn at 0.05 on a log axis.
 x_lo, x_hi = 0.03, 3.0
@@ -33,14 +34,22 @@ def xmap(st, x0):
 
 svg = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="DejaVu Sans, sans-serif" font-size="12">',
        f'<rect width="{W}" height="{H}" fill="white"/>']
-for p, (key, ci, label) in enumerate(panels):
+for p, (key, ci, label, log_y) in enumerate(panels):
     x0 = left + p * (pw + 110)
     vals = [v for _, _, _, rows in series for r in rows for v in r[ci]]
-    y_hi = max(2.0, math.ceil(max(vals) * 1.1 * 2) / 2)
-    y_lo = 0.0
+    if log_y:
+        y_lo, y_hi = 0.5, 10 ** math.ceil(math.log10(max(vals) * 1.2))
+        ticks = [t for t in [0.5, 1, 2, 5, 10, 20, 50, 100, 200] if t <= y_hi]
 
-    def ymap(v):
-        return top + ph - ph * (v - y_lo) / (y_hi - y_lo)
+        def ymap(v):
+            return top + ph - ph * (math.log10(v) - math.log10(y_lo)) / (math.log10(y_hi) - math.log10(y_lo))
+    else:
+        y_lo, y_hi = 0.0, max(2.0, math.ceil(max(vals) * 1.1))
+        step = 0.5 if y_hi <= 4 else 1.0 if y_hi <= 8 else 2.0
+        ticks = [k * step for k in range(int(y_hi / step) + 1)]
+
+        def ymap(v):
+            return top + ph - ph * (v - y_lo) / (y_hi - y_lo)
 
     svg.append(f'<rect x="{x0}" y="{top}" width="{pw}" height="{ph}" fill="none" stroke="black"/>')
     for t in [0.1, 0.2, 0.5, 1, 2]:
@@ -50,13 +59,10 @@ for p, (key, ci, label) in enumerate(panels):
     x = xmap(ST0, x0)
     svg.append(f'<text x="{x:.1f}" y="{top + ph + 18}" text-anchor="middle">0</text>')
     svg.append(f'<text x="{x0 + pw / 2}" y="{top + ph + 36}" text-anchor="middle">St = tau_p / tau_eta (log; tracers at left)</text>')
-    step = 0.5 if y_hi <= 4 else 1.0
-    v = 0.0
-    while v <= y_hi + 1e-9:
+    for v in ticks:
         y = ymap(v)
         svg.append(f'<line x1="{x0 - 5}" y1="{y:.1f}" x2="{x0}" y2="{y:.1f}" stroke="black"/>')
         svg.append(f'<text x="{x0 - 8}" y="{y + 4:.1f}" text-anchor="end">{v:g}</text>')
-        v += step
     y1 = ymap(1.0)
     svg.append(f'<line x1="{x0}" y1="{y1:.1f}" x2="{x0 + pw}" y2="{y1:.1f}" stroke="#999" stroke-dasharray="4 3"/>')
     svg.append(f'<text x="{x0 + pw / 2}" y="{top - 12}" text-anchor="middle" font-weight="bold">{label}</text>')
@@ -78,18 +84,18 @@ for p, (key, ci, label) in enumerate(panels):
         if marker == "o" and len(pts) > 1:
             d = " ".join(f"{x:.1f},{y:.1f}" for x, y in pts)
             svg.append(f'<polyline points="{d}" fill="none" stroke="{colour}" stroke-width="1"/>')
-# Legend.
-lx, ly = left + 2 * pw + 110 + 20, top + 10
-for s, (name, colour, marker, _) in enumerate(series):
-    y = ly + 18 * s
-    svg.append(f'<circle cx="{lx - 180}" cy="{y}" r="0"/>')
-legend_y = top + ph + 60
-for s, (name, colour, marker, _) in enumerate(series):
-    x = left + s * 260
+# Legend: two entries a row under the panels.
+legend_y = top + ph + 62
+for s_, (name, colour, marker, _) in enumerate(series):
+    x = left + (s_ % 2) * 430
+    y = legend_y + 20 * (s_ // 2)
     if marker == "o":
-        svg.append(f'<circle cx="{x}" cy="{legend_y}" r="4" fill="{colour}"/>')
+        svg.append(f'<circle cx="{x}" cy="{y}" r="4" fill="{colour}"/>')
     else:
-        svg.append(f'<rect x="{x - 4}" y="{legend_y - 4}" width="8" height="8" fill="{colour}"/>')
-    svg.append(f'<text x="{x + 10}" y="{legend_y + 4}">{name}</text>')
+        svg.append(f'<rect x="{x - 4}" y="{y - 4}" width="8" height="8" fill="{colour}"/>')
+    svg.append(f'<text x="{x + 10}" y="{y + 4}">{name}</text>')
+svg.append(f'<text x="{left}" y="{legend_y + 20 * ((len(series) + 1) // 2) + 8}" font-size="11">'
+           'Ghost particles of one size, gravity off, baseline gas; error bars: 95 % intervals (counted: Poisson; '
+           'g: batch means).</text>')
 svg.append("</svg>")
 open(out, "w").write("\n".join(svg) + "\n")
