@@ -75,6 +75,10 @@ fn ballistic_ghosts_meet_at_kinetic_theory_with_g_one() {
     assert!(num(&k, "contacts") > 2000.0, "{k}");
     inside(&k, "g_contact", 1.0);
     inside(&k, "gamma_m3_s", want);
+    // The batch-means interval of the counted kernel holds it too.
+    let [lo, hi] = ci(&k, "gamma_m3_s_batch");
+    eprintln!("kernel.gamma_m3_s_batch_ci95 = [{lo:.5e}, {hi:.5e}]");
+    assert!(lo <= want && want <= hi && hi - lo < 0.5 * want);
     inside(&k, "kinematic_gamma_m3_s", want);
     inside(&k, "mean_abs_radial_velocity_m_s", 2.0 * sigma / PI.sqrt());
     // Counted and kinematic agree with each other within their intervals.

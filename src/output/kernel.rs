@@ -318,6 +318,28 @@ fn standard_error(x: &[f64]) -> Option<(f64, usize)> {
     Some(((var / n as f64).sqrt(), n))
 }
 
+/// The 95 % t-interval about `estimate` from the wider of two batch-means
+/// standard errors, of the values `a` (time batches) and `b` (pair groups);
+/// None with fewer than two values in both or a non-finite estimate.
+fn wider_interval(estimate: f64, a: &[f64], b: &[f64]) -> Option<[f64; 2]> {
+    let (se, n) = match (standard_error(a), standard_error(b)) {
+        (Some(a), Some(b)) => {
+            if a.0 >= b.0 {
+                a
+            } else {
+                b
+            }
+        }
+        (Some(a), None) => a,
+        (None, Some(b)) => b,
+        (None, None) => return None,
+    };
+    let half = t95(n - 1) * se;
+    estimate
+        .is_finite()
+        .then_some([estimate - half, estimate + half])
+}
+
 /// g, <|w_r|> and the kinematic kernel of the kinds `kinds` pooled, from
 /// their shell pairs `acc` over `samples` samples, with `pairs` pairs of
 /// each kind (the expected shell pairs of a uniform distribution are
@@ -394,12 +416,21 @@ pub fn summary(r: &RunResult) -> Option<Value> {
     let start = s.spec.start_time_s;
     let window = r.sim.time - start;
     let mut contacts = vec![0u64; kinds];
+    // The same in equal time batches of the window and in the pair groups.
+    let mut contacts_by_batch = vec![0u64; kinds * TIME_BATCHES];
+    let mut contacts_by_group = vec![0u64; kinds * PAIR_GROUPS];
     for e in r.sim.events.iter().filter(|e| e.time >= start) {
         let (a, b) = (
             s.class_of_id[e.id1 as usize] as usize,
             s.class_of_id[e.id2 as usize] as usize,
         );
-        contacts[shell_spec.pair_index(a, b)] += 1;
+        let kind = shell_spec.pair_index(a, b);
+        contacts[kind] += 1;
+        let batch =
+            (((e.time - start) / window * TIME_BATCHES as f64) as usize).min(TIME_BATCHES - 1);
+        contacts_by_batch[kind * TIME_BATCHES + batch] += 1;
+        let g = (e.id1 as usize % PAIR_GROUPS + e.id2 as usize % PAIR_GROUPS) % PAIR_GROUPS;
+        contacts_by_group[kind * PAIR_GROUPS + g] += 1;
     }
     let group_pairs = s.group_pairs(&shell_spec);
     let nu = r.resolved.settings.gas.kinematic_viscosity_m2_s;
@@ -424,6 +455,28 @@ pub fn summary(r: &RunResult) -> Option<Value> {
         let per_contact = volume / (p * window);
         let gamma = n_c as f64 * per_contact;
         let gamma_ci = poisson_ci95(n_c).map(|v| v * per_contact);
+        // Batch means of the counted kernel: contacts of clustered particles
+        // come in bursts, which the Poisson interval does not see.
+        let batch_gamma: Vec<f64> = (0..TIME_BATCHES)
+            .map(|b| {
+                let c: u64 = set
+                    .iter()
+                    .map(|&k| contacts_by_batch[k * TIME_BATCHES + b])
+                    .sum();
+                c as f64 * volume / (p * window / TIME_BATCHES as f64)
+            })
+            .collect();
+        let group_gamma: Vec<f64> = (0..PAIR_GROUPS)
+            .filter_map(|g| {
+                let c: u64 = set
+                    .iter()
+                    .map(|&k| contacts_by_group[k * PAIR_GROUPS + g])
+                    .sum();
+                let pg: f64 = set.iter().map(|&k| group_pairs[k * PAIR_GROUPS + g]).sum();
+                (pg > 0.0).then(|| c as f64 * volume / (pg * window))
+            })
+            .collect();
+        let gamma_batch_ci = wider_interval(gamma, &batch_gamma, &group_gamma);
         // Shell estimates over the whole window, in time batches and in pair groups.
         let total: Vec<Acc> = (0..kinds)
             .map(|k| {
@@ -474,24 +527,7 @@ pub fn summary(r: &RunResult) -> Option<Value> {
                 }
             }
         }
-        let interval = |q: usize| -> Option<[f64; 2]> {
-            let a = standard_error(&by_time[q]);
-            let b = standard_error(&by_group[q]);
-            let (se, n) = match (a, b) {
-                (Some(a), Some(b)) => {
-                    if a.0 >= b.0 {
-                        a
-                    } else {
-                        b
-                    }
-                }
-                (Some(a), None) => a,
-                (None, Some(b)) => b,
-                (None, None) => return None,
-            };
-            let half = t95(n - 1) * se;
-            est[q].is_finite().then(|| [est[q] - half, est[q] + half])
-        };
+        let interval = |q: usize| wider_interval(est[q], &by_time[q], &by_group[q]);
         let shell_pairs: u64 = set.iter().map(|&k| total[k].pairs).sum();
         // Saffman-Turner and kinetic theory, pair-weighted over the set.
         let weighted =
@@ -530,6 +566,7 @@ pub fn summary(r: &RunResult) -> Option<Value> {
         put("pair_count", json!(p));
         put("gamma_m3_s", json!(gamma));
         put("gamma_m3_s_ci95", json!(gamma_ci));
+        put("gamma_m3_s_batch_ci95", json!(gamma_batch_ci));
         put("shell_pairs_sampled", json!(shell_pairs));
         put("g_contact", json!(est[0]));
         put("g_contact_ci95", json!(interval(0)));
@@ -594,7 +631,8 @@ pub fn summary(r: &RunResult) -> Option<Value> {
         "note",
         json!(format!(
             "ghost contacts and shell pairs from kernel.start_time_s to the end ({window:.6e} s). gamma_m3_s = N_c V / \
-             (pairs t), pairs N1 N2 (N(N-1)/2 for like sizes), exact Poisson 95 % interval; g_contact = shell pairs \
+             (pairs t), pairs N1 N2 (N(N-1)/2 for like sizes), exact Poisson 95 % interval (gamma_m3_s_batch_ci95: the batch-means interval of \
+             the counted kernel, as for the shell numbers below, which sees contacts that come in bursts); g_contact = shell pairs \
              R <= r < R (1 + {f}) over those of a uniform distribution (pairs x shell volume / V, per sample), \
              mean_abs_radial_velocity_m_s = <|w_r|> of those pairs, kinematic_gamma_m3_s = 2 pi R^2 <|w_r|> g \
              (spherical formulation); their 95 % intervals are t-intervals of batch means, the wider of {TIME_BATCHES} \

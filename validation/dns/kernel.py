@@ -27,13 +27,14 @@ def pm(v, ci, scale=1.0, digits=3):
     return f"{v / scale:.{digits}f} [{lo / scale:.{digits}f}, {hi / scale:.{digits}f}]"
 
 
-print(f"# Collision kernel of ghost particles, {grid} (validation/dns/kernel.sh)\n")
+print(f"# Collision kernel of ghost particles: kernel-{grid} (validation/dns/kernel.sh)\n")
+print("kernel-N: grid N^3 at k_max eta = 1 and d = 100 um; -dD: another diameter D (m); -kK: k_max eta = K.\n")
 print("Baseline gas; particles of one size d = R; 95 % intervals in brackets (counted: exact Poisson; "
-      "g, <|w_r|>, kinematic: t-intervals of batch means, the wider of 20 time batches and 20 pair groups). "
+      "g, <|w_r|>, kinematic and the counted kernel's second interval: t-intervals of batch means, the wider of 20 time batches and 20 pair groups). "
       "Saffman-Turner at the field's own dissipation (dns) or the case's (correlated).\n")
 print("| run | St = tau_p/tau_eta | R/eta | Re_lambda | contacts | Gamma/Gamma_ST counted | Gamma/Gamma_ST kinematic "
-      "| kinematic/counted | g(R) | <abs(w_r)> / (R/tau_eta) | wall s |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+      "| counted, batch-means interval | kinematic/counted | g(R) | <abs(w_r)> / (R/tau_eta) | wall s |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 rows = []
 for name, s in runs:
     k = s["kernel"]
@@ -56,11 +57,14 @@ for name, s in runs:
     re = f"{dns['re_lambda']:.1f}" if dns else "-"
     print(f"| {name} | {st:.3f} | {R / eta:.3f} | {re} | {k['contacts']} "
           f"| {pm(k['gamma_m3_s'], k['gamma_m3_s_ci95'], st_gamma)} | {pm(kin, kin_ci, st_gamma)} "
+          f"| {pm(k['gamma_m3_s'], k.get('gamma_m3_s_batch_ci95'), st_gamma)} "
           f"| {kc:.3f} +- {kc * rel:.3f} | {pm(k['g_contact'], k['g_contact_ci95'])} | {pm(wr, wr_ci, u)} "
           f"| {s['run']['wall_time_s']:.0f} |")
     rows.append({"run": name, "grid": dns["grid"] if dns else None, "st": st, "r_over_eta": R / eta, "re_lambda": dns["re_lambda"] if dns else None,
                  "contacts": k["contacts"], "gamma_over_st": k["gamma_m3_s"] / st_gamma,
                  "gamma_over_st_ci95": [v / st_gamma for v in k["gamma_m3_s_ci95"]],
+                 "gamma_over_st_batch_ci95": [v / st_gamma for v in k["gamma_m3_s_batch_ci95"]]
+                 if k.get("gamma_m3_s_batch_ci95") else None,
                  "kinematic_over_st": kin / st_gamma, "kinematic_over_st_ci95": [v / st_gamma for v in kin_ci],
                  "g": k["g_contact"], "g_ci95": k["g_contact_ci95"], "wr_over_r_tau": wr / u,
                  "wr_ci95": [v / u for v in wr_ci]})

@@ -10,14 +10,15 @@
 #   St 0.05-0.5.
 # Each run's summary.json goes to $DNS_WORK/kernel-N/<name>/; kernel.py
 # tabulates them into kernel-N.md (with --update next to this script).
-# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--reuse]
-# (another --diameter than 1e-4 m: dns only, results as kernel-N-dD; --reuse keeps
+# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--reuse]
+# (another --diameter than 1e-4 m or --kmax-eta than 1: dns only, results as
+# kernel-N-dD-kK, e.g. --grid 48 --kmax-eta 1.5 is the 32^3 box resolved finer; --reuse keeps
 # the runs whose summary.json is there)
 # (--update also redraws kernel.svg from every kernel-N.json here).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-update="" reuse="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4
+update="" reuse="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1
 while [ $# -gt 0 ]; do
     case "$1" in
         --update) update=1; shift ;;
@@ -28,6 +29,7 @@ while [ $# -gt 0 ]; do
         --st) st_list="$2"; shift 2 ;;
         --diameter) diameter="$2"; shift 2 ;;
         --reuse) reuse=1; shift ;;
+        --kmax-eta) kmax="$2"; shift 2 ;;
         *) echo "usage: $0 [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST']" >&2; exit 2 ;;
     esac
 done
@@ -35,7 +37,8 @@ source "$root/validation/bin.sh"
 sootpath_bin "$root"
 work="${DNS_WORK:-$(mktemp -d)}"
 label=$grid
-[ "$diameter" = 1e-4 ] || label="$grid-d$diameter"
+[ "$diameter" = 1e-4 ] || label="$label-d$diameter"
+[ "$kmax" = 1 ] || label="$label-k$kmax"
 out="$work/kernel-$label"
 mkdir -p "$out"
 base="$root/cases/paper/baseline.toml"
@@ -60,7 +63,9 @@ print(f"{st / s['stokes']['kolmogorov'] * s['case']['particles']['density_kg_m3'
 PY
 }
 [ -n "$reuse" ] || : > "$out/times.txt"
-dns=(--set 'motion.model="dns"' --set "motion.dns.grid=$grid" --set "motion.dns.field_file=\"$work/field-$grid.dns\""
+field="$work/field-$grid.dns"
+[ "$kmax" = 1 ] || field="$work/field-$grid-k$kmax.dns"
+dns=(--set 'motion.model="dns"' --set "motion.dns.grid=$grid" --set "motion.dns.kmax_eta=$kmax" --set "motion.dns.field_file=\"$field\""
      --set "particles.count=$count" --set domain.edge_m=0.1)
 if [ "$only" != correlated ]; then
     run dns-tracer "${dns[@]}" --set motion.tracer=true
@@ -69,7 +74,7 @@ if [ "$only" != correlated ]; then
         run "dns-st$st" "${dns[@]}" --set "particles.density_kg_m3=$rho"
     done
 fi
-if [ "$only" != dns ] && [ "$grid" = 32 ] && [ "$diameter" = 1e-4 ]; then
+if [ "$only" != dns ] && [ "$grid" = 32 ] && [ "$diameter" = 1e-4 ] && [ "$kmax" = 1 ]; then
     # A 3-eta box (1.725 mm) of its own, the largest correlated represents;
     # 1000 particles (volume fraction 0.10, Poisson ghosts pass through each other).
     cor=(--set 'motion.model="correlated"' --set particles.count=1000 --set domain.edge_m=1.725e-3)
@@ -83,5 +88,6 @@ fi
 cat "$out/kernel-$label.md"
 if [ -n "$update" ]; then
     cp "$out/kernel-$label.md" "$out/kernel-$label.json" "$here/"
-    (cd "$here" && python3 kernel_figure.py kernel.svg kernel-*.json)
+    (cd "$here" && python3 kernel_figure.py kernel.svg kernel-*.json &&
+        if command -v rsvg-convert >/dev/null; then rsvg-convert kernel.svg -o kernel.png; fi)
 fi

@@ -72,7 +72,9 @@ for p, (key, ci, label, log_y) in enumerate(panels):
         for r in sorted(rows, key=lambda r: r["st"]):
             x = xmap(r["st"], x0) + dx
             y = ymap(r[key])
-            lo, hi = ymap(r[ci][0]), ymap(r[ci][1])
+            # The counted kernel's batch-means interval where the run has it.
+            c = r.get(ci.replace("_ci95", "_batch_ci95")) or r[ci]
+            lo, hi = ymap(c[0]), ymap(c[1])
             pts.append((x, y))
             svg.append(f'<line x1="{x:.1f}" y1="{lo:.1f}" x2="{x:.1f}" y2="{hi:.1f}" stroke="{colour}"/>')
             for yy in (lo, hi):
@@ -95,7 +97,7 @@ for s_, (name, colour, marker, _) in enumerate(series):
         svg.append(f'<rect x="{x - 4}" y="{y - 4}" width="8" height="8" fill="{colour}"/>')
     svg.append(f'<text x="{x + 10}" y="{y + 4}">{name}</text>')
 svg.append(f'<text x="{left}" y="{legend_y + 20 * ((len(series) + 1) // 2) + 8}" font-size="11">'
-           'Ghost particles of one size, gravity off, baseline gas; error bars: 95 % intervals (counted: Poisson; '
-           'g: batch means).</text>')
+           'Ghost particles of one size, gravity off, baseline gas; error bars: 95 % intervals (batch means; '
+           'counted kernel: exact Poisson where no batch-means interval was measured).</text>')
 svg.append("</svg>")
 open(out, "w").write("\n".join(svg) + "\n")
