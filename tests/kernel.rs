@@ -390,6 +390,8 @@ fn ghost_runs_without_a_kernel_say_why() {
     };
     let n = note(&["collision.detection=\"stochastic\""]);
     assert!(n.contains("trajectory detection only"), "{n}");
+    let n = note(&["kernel.start_time_s=5e-5", "run.stop_at_collisions=1"]);
+    assert!(n.contains("before its window began"), "{n}");
     let n = note(&[
         "particles.size_distribution=\"lognormal\"",
         "particles.geometric_std=1.3",

@@ -90,7 +90,8 @@ pub struct KernelSampler {
 
 impl KernelSampler {
     /// The sampler of a run of `case` (its box edge final) with initial
-    /// diameters `diameters` by id, or None when the run is not a ghost run.
+    /// diameters `diameters` by id, or None when the run is not a ghost run
+    /// (a sampler that only says why, where a kernel has no meaning).
     /// `number_density` is the case's real number density, per m^3 (taken
     /// before `dns` replaces the box edge). Fails, naming the key, where the
     /// shells do not fit the box.
@@ -415,6 +416,13 @@ pub fn summary(r: &RunResult) -> Option<Value> {
     // Contacts of each kind in the window.
     let start = s.spec.start_time_s;
     let window = r.sim.time - start;
+    if window <= 0.0 || s.taken == 0 {
+        return Some(json!({ "note": format!(
+            "no kernel: the run ended at {:e} s, before its window began (kernel.start_time_s = {start:e} s, {} shell \
+             samples); run.stop_at_collisions or run.end_time_s ends it too early",
+            r.sim.time, s.taken
+        )}));
+    }
     let mut contacts = vec![0u64; kinds];
     // The same in equal time batches of the window and in the pair groups.
     let mut contacts_by_batch = vec![0u64; kinds * TIME_BATCHES];
