@@ -243,7 +243,7 @@ fn bad_kernel_keys_are_refused_by_name() {
             [&ghost[..], &["kernel.start_time_s=1e-3"]].concat(),
             "kernel.start_time_s",
             "0.001",
-            "below run.end_time_s",
+            "two steps below run.end_time_s",
         ),
         (
             [&ghost[..], &["kernel.number_density_per_m3=-5"]].concat(),

@@ -1356,13 +1356,15 @@ impl Case {
         }
         let (dt, end) = (self.run.dt_s, self.run.end_time_s);
         let s = k.start_time_s;
-        if !(s.is_finite() && s >= 0.0 && s < end) {
+        if !(s.is_finite() && s >= 0.0 && s <= end - 2.0 * dt) {
             return Err(err(
                 "kernel.start_time_s",
                 num(s),
                 format!(
-                    "a start time in s from 0 to below run.end_time_s = {}",
-                    num(end)
+                    "a start time in s from 0 to two steps below run.end_time_s = {} (run.dt_s = {}), so that \
+                     the window holds at least two samples",
+                    num(end),
+                    num(dt)
                 ),
             ));
         }
