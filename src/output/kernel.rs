@@ -655,3 +655,46 @@ pub fn summary(r: &RunResult) -> Option<Value> {
     );
     Some(Value::Object(out))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pair counts of the groups are those of a loop over every pair.
+    #[test]
+    fn group_pairs_are_exact() {
+        let case = crate::input::config::Case::from_toml_str(
+            "[particles]\ncount = 37\ndiameter_m = 1e-5\nplacement = \"poisson\"\n[particles.second]\ncount = 23\n\
+             diameter_m = 2e-5\n[domain]\nedge_m = 1e-3\n[gas]\nvelocity_m_s = 2.0\ntemperature_k = 293.15\n\
+             [run]\ndt_s = 1e-5\nend_time_s = 1e-4\n[collision]\nghost = true\n",
+            "test",
+            &[],
+        )
+        .unwrap();
+        let d: Vec<f64> = (0..60).map(|i| if i < 37 { 1e-5 } else { 2e-5 }).collect();
+        let s = KernelSampler::for_run(&case, &d, (1.0, String::new()), ReferenceSpeed::None)
+            .unwrap()
+            .unwrap();
+        let shell = s.shell_spec();
+        let got = s.group_pairs(&shell);
+        let mut want = vec![0.0; got.len()];
+        for i in 0..60 {
+            for j in i + 1..60 {
+                let kind = shell.pair_index(s.class_of_id[i] as usize, s.class_of_id[j] as usize);
+                want[kind * PAIR_GROUPS + (i % PAIR_GROUPS + j % PAIR_GROUPS) % PAIR_GROUPS] += 1.0;
+            }
+        }
+        assert_eq!(got, want);
+        assert_eq!(got.iter().sum::<f64>(), 60.0 * 59.0 / 2.0);
+        assert_eq!(s.counts, vec![37, 23]);
+    }
+
+    #[test]
+    fn t_quantiles_fall_to_the_normal_one() {
+        assert_eq!(t95(19), 2.093);
+        assert!(t95(0).is_nan());
+        for d in 1..40 {
+            assert!(t95(d) >= t95(d + 1) && t95(d) >= 1.96);
+        }
+    }
+}
