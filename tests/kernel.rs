@@ -156,7 +156,8 @@ fn two_sizes_give_each_size_pair_its_kernel() {
 
 #[test]
 fn the_block_is_the_same_for_one_and_three_threads() {
-    // Langevin ghosts at the baseline and ballistic ghosts of two sizes.
+    // Langevin ghosts at the baseline, ballistic ghosts of two sizes, and
+    // correlated ghosts of 20 um.
     let langevin = case(
         "cases/paper/baseline.toml",
         &[
@@ -171,7 +172,20 @@ fn the_block_is_the_same_for_one_and_three_threads() {
         "particles.second.count=3000",
         "particles.second.diameter_m=2e-5",
     ]);
-    for c in [langevin, two] {
+    let correlated = case(
+        "cases/paper/baseline.toml",
+        &[
+            "motion.model=\"correlated\"",
+            "collision.ghost=true",
+            "particles.placement=\"poisson\"",
+            "particles.count=20000",
+            "particles.diameter_m=2e-5",
+            "run.dt_s=1e-4",
+            "run.end_time_s=2e-3",
+            "kernel.shell_width_over_r=0.25",
+        ],
+    );
+    for c in [langevin, two, correlated] {
         let (one, three) = (kernel_of(&c, 1), kernel_of(&c, 3));
         assert!(num(&one, "shell_pairs_sampled") > 0.0, "{one}");
         assert_eq!(one, three);
