@@ -18,6 +18,7 @@ use crate::input::config::{
 };
 use crate::lineage::Lineage;
 use crate::output::csv_text::decimal_multiple;
+use crate::output::kernel::{KernelSampler, ReferenceSpeed};
 use crate::particles::Particles;
 use crate::periodic::{PeriodicBox, Vec3};
 use crate::physics::brownian::{
@@ -434,6 +435,7 @@ fn correlated_model(
             edge / eta
         ));
     }
+    warnings.extend(correlated_inertia_warning(case, turbulence, &drag.gas));
     let accel = match (m.box_acceleration, m.box_acceleration_m_s2) {
         (false, _) => BoxAcceleration::Off,
         (true, Some(a)) => BoxAcceleration::Fixed(Vec3::new(a[0], a[1], a[2])),
@@ -477,6 +479,37 @@ fn correlated_model(
         drag,
         turbulence.u_rms_m_s,
     )
+}
+
+/// Above this St = tau_p/tau_eta `correlated` misses the clustering and the
+/// relative velocity of inertial particles: in validation/dns (kernel-32.md,
+/// R = 0.17 eta, Re_lambda 28) its ghost kernel over dns's was 0.92 at St
+/// 0.05, 0.85 at 0.1, 0.60 at 0.2 and 0.13 at 0.5, with tracers alike (0.96).
+pub const CORRELATED_MAX_STOKES: f64 = 0.05;
+
+/// `correlated` with particles of St_eta above [`CORRELATED_MAX_STOKES`]
+/// (the larger size class; none for tracers).
+fn correlated_inertia_warning(case: &Case, t: &Turbulence, gas: &Gas) -> Option<String> {
+    if case.motion.tracer {
+        return None;
+    }
+    // The first class's diameter (a lognormal's median) and the second's.
+    let p = &case.particles;
+    let d = p
+        .second
+        .as_ref()
+        .map_or(0.0, |s| s.diameter_m)
+        .max(p.diameter_m());
+    let st = relaxation_time(d, case.particles.density_kg_m3, 0.0, gas) / t.kolmogorov_time_s;
+    (st > CORRELATED_MAX_STOKES).then(|| {
+        format!(
+            "motion.model = \"correlated\": the largest particles ({d:.3e} m) have St = tau_p/tau_eta = {st:.3}, \
+             above {CORRELATED_MAX_STOKES}; the field of a 3-eta box misses the clustering and relative velocity \
+             of inertial particles, and against dns its ghost kernel was 15 % low at St 0.1, 40 % at 0.2 and \
+             8 times at 0.5 (validation/dns/kernel-32.md); motion.model = \"dns\" with collision.ghost = true \
+             measures the kernel"
+        )
+    })
 }
 
 pub fn resolve(case: &Case) -> Result<Resolved, RunError> {
@@ -971,6 +1004,8 @@ pub struct RunResult {
     pub lineage: Lineage,
     /// ParaView snapshots; empty unless `output.vtk_interval_s` > 0.
     pub particle_snapshots: Vec<ParticleSnapshot>,
+    /// Ghost runs: what the collision kernel is measured from.
+    pub kernel: Option<KernelSampler>,
     pub threads: usize,
     pub wall_time_s: f64,
     /// The command line of the process that ran it (for summary.json).
@@ -1054,6 +1089,9 @@ struct Record {
     /// The counts at the last sample.
     last: Counts,
     snapshotter: Option<Snapshotter>,
+    /// Ghost runs: the collision kernel's shell samples (docs/dns.md section 8).
+    #[serde(default)]
+    kernel: Option<KernelSampler>,
 }
 
 /// A run in progress: the simulation and its record.
@@ -1184,6 +1222,18 @@ fn run_in_pool(
     // all read the same initial diameters.
     let diameters = initial_diameters(case);
     let resolved = resolve_sized(case, &diameters)?;
+    // The real number density the kernel's rate is set at: the case's own
+    // box, before `dns` replaces its edge.
+    let real_density = match case.kernel.and_then(|k| k.number_density_per_m3) {
+        Some(n) => (n, "kernel.number_density_per_m3".to_string()),
+        None => (
+            case.particles.count() as f64 / case.domain.edge_m.powi(3),
+            format!(
+                "particles.count over domain.edge_m^3 of the case as given, {:e} m",
+                case.domain.edge_m
+            ),
+        ),
+    };
     // `dns` replaced the box edge: the run and its outputs read the new one.
     let dns_case = resolved.dns.map(|d| {
         let mut c = case.clone();
@@ -1239,7 +1289,23 @@ fn run_in_pool(
     if let Some(s) = &mut snapshotter {
         s.take(&sim, steps);
     }
+    let reference = {
+        let (m, t) = (&resolved.settings.motion, &resolved.turbulence);
+        let nu = resolved.settings.gas.kinematic_viscosity_m2_s;
+        match case.motion.model {
+            MotionModel::Correlated | MotionModel::Dns => {
+                ReferenceSpeed::Shear((t.epsilon_m2_s3 / nu).sqrt())
+            }
+            MotionModel::Langevin | MotionModel::Ballistic => {
+                ReferenceSpeed::Speed(m.velocity_std())
+            }
+            MotionModel::Still => ReferenceSpeed::None,
+        }
+    };
+    let kernel = KernelSampler::for_run(case, &initial_diameters, real_density, reference)
+        .map_err(RunError)?;
     let record = Record {
+        kernel,
         samples: vec![sample(&sim, &Counts::default())],
         snapshots: vec![snapshot(&sim, origin, width)],
         last: sim.counts,
@@ -1324,6 +1390,10 @@ fn continue_run(
         if let Some(s) = &mut record.snapshotter {
             s.take(sim, last);
         }
+        if let Some(k) = &mut record.kernel {
+            let p = &sim.particles;
+            k.after_step(sim.step, &p.id, &p.pos, &p.vel, sim.settings.bx.edge);
+        }
         if sim.step.is_multiple_of(every) || sim.step == last {
             record.samples.push(sample(sim, &record.last));
             record.snapshots.push(snapshot(sim, origin, width));
@@ -1370,6 +1440,7 @@ fn continue_run(
         bin_width_m: width,
         lineage,
         particle_snapshots: record.snapshotter.map(|s| s.snapshots).unwrap_or_default(),
+        kernel: record.kernel,
         threads: control.threads,
         wall_time_s: started.elapsed().as_secs_f64(),
         command_line: std::env::args_os()
