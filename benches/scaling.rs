@@ -21,7 +21,7 @@
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
-use sootpath::fluid::path::exp_m1;
+use sootpath::lanes::exp_m1;
 use sootpath::physics::drag::relaxation_times;
 use sootpath::physics::gas::{Gas, P_ATM_PA};
 use sootpath::rng::{Purpose, Streams};

@@ -11,9 +11,9 @@
 //! - [`collision`]: cells, pair search, contact queue, stochastic cells, and
 //!   the collision physics of one contact.
 //! - The step and its state, at the top of `src/`: [`particles`] (struct of
-//!   arrays with stable ids), [`periodic`], [`rng`] and [`storage`]
-//!   (foundations used by every folder: the box, random streams, parallel
-//!   passes over storage), [`simulation`] (the step), [`outcomes`] (a contact's
+//!   arrays with stable ids), [`periodic`], [`rng`], [`storage`] and
+//!   [`lanes`] (foundations used by every folder: the box, random streams,
+//!   parallel passes over storage, four-lane arithmetic without libm), [`simulation`] (the step), [`outcomes`] (a contact's
 //!   outcome applied to the state), [`events`], [`lineage`], [`run`]
 //!   (resolve a case, run it, checkpoint and resume it), [`progress`].
 //! - [`input`]: the case file and the OpenFOAM export.
@@ -40,6 +40,7 @@ pub mod commands;
 pub mod events;
 pub mod fluid;
 pub mod input;
+pub mod lanes;
 pub mod lineage;
 pub mod outcomes;
 pub mod output;

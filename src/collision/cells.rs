@@ -39,6 +39,25 @@ impl CellIndex {
     }
 }
 
+/// Half of the 27-cell stencil: the 13 forward neighbours of a cell (the
+/// other 13 are their opposites), so that each neighbouring pair of cells is
+/// visited once.
+pub const FORWARD_NEIGHBOURS: [[isize; 3]; 13] = [
+    [0, 0, 1],
+    [0, 1, -1],
+    [0, 1, 0],
+    [0, 1, 1],
+    [1, -1, -1],
+    [1, -1, 0],
+    [1, -1, 1],
+    [1, 0, -1],
+    [1, 0, 0],
+    [1, 0, 1],
+    [1, 1, -1],
+    [1, 1, 0],
+    [1, 1, 1],
+];
+
 #[derive(Debug, Default)]
 pub struct CellGrid {
     /// Cells per box edge.

@@ -5,7 +5,7 @@
 //! (`curved_contact`); and the re-test of a particle whose path changed
 //! during the step.
 
-use crate::collision::cells::CellGrid;
+use crate::collision::cells::{CellGrid, FORWARD_NEIGHBOURS};
 use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::curved_contact::{first_contact, Mover};
 use crate::collision::detection::within_reach;
@@ -251,22 +251,7 @@ impl Blocks {
     /// The largest difference of the references of two non-empty blocks
     /// that are periodic neighbours (or one block), m.
     fn spread(&self) -> f64 {
-        // The 13 forward neighbours: the difference is symmetric.
-        const FORWARD: [[isize; 3]; 13] = [
-            [0, 0, 1],
-            [0, 1, -1],
-            [0, 1, 0],
-            [0, 1, 1],
-            [1, -1, -1],
-            [1, -1, 0],
-            [1, -1, 1],
-            [1, 0, -1],
-            [1, 0, 0],
-            [1, 0, 1],
-            [1, 1, -1],
-            [1, 1, 0],
-            [1, 1, 1],
-        ];
+        // The forward neighbours only: the difference is symmetric.
         let n = self.n;
         let wrap = |v: isize| {
             let m = n as isize;
@@ -288,7 +273,7 @@ impl Blocks {
                 let mut largest: f64 = 0.0;
                 for y in 0..n {
                     let row = (x * n + y) * n;
-                    for d in FORWARD {
+                    for d in FORWARD_NEIGHBOURS {
                         let other = (wrap(x as isize + d[0]) * n + wrap(y as isize + d[1])) * n;
                         for z in 0..n {
                             let (b, o) = (row + z, other + wrap(z as isize + d[2]));

@@ -12,28 +12,12 @@
 //! buffer is kept between calls and only grows: no allocation per sample
 //! once the first has sized them.
 
+use crate::collision::cells::FORWARD_NEIGHBOURS;
 use crate::periodic::Vec3;
 use rayon::prelude::*;
 
 /// Chunks of cells summed in parallel, independent of the thread count.
 const CHUNKS: usize = 64;
-
-/// Half of the 27-cell stencil: the forward neighbours of a cell.
-const FORWARD: [[i64; 3]; 13] = [
-    [0, 0, 1],
-    [0, 1, -1],
-    [0, 1, 0],
-    [0, 1, 1],
-    [1, -1, -1],
-    [1, -1, 0],
-    [1, -1, 1],
-    [1, 0, -1],
-    [1, 0, 0],
-    [1, 0, 1],
-    [1, 1, -1],
-    [1, 1, 0],
-    [1, 1, 1],
-];
 
 /// Shell pairs of one kind (a size pair and a group of pairs): how many, and
 /// the sum of their |w_r|, m/s.
@@ -242,14 +226,14 @@ impl ShellPairs {
                 test(a, b, &zero);
             }
         }
-        for d in FORWARD {
+        for d in FORWARD_NEIGHBOURS {
             let mut shift = Vec3::zeros();
             let mut other = [0usize; 3];
             for k in 0..3 {
-                let v = coords[k] as i64 + d[k];
+                let v = coords[k] as isize + d[k];
                 (other[k], shift[k]) = if v < 0 {
                     (n - 1, -edge)
-                } else if v >= n as i64 {
+                } else if v >= n as isize {
                     (0, edge)
                 } else {
                     (v as usize, 0.0)

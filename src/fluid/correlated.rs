@@ -16,6 +16,7 @@
 
 use crate::fluid::box_acceleration::BoxAcceleration;
 use crate::fluid::{seen_in_field, Drag, MergedParticle, ParticleView};
+use crate::lanes::ROUND;
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
 use bytemuck::cast;
@@ -257,9 +258,7 @@ impl CorrelatedField {
 /// the others.
 #[inline(always)]
 fn sin_cos_turns(t: f64x4) -> (f64x4, f64x4) {
-    // The nearest quarter turn q: adding 1.5 * 2^52 rounds 4t to an integer
-    // held in the low bits (no rounding instruction in x86-64's baseline).
-    const ROUND: f64 = 6_755_399_441_055_744.0;
+    // The nearest quarter turn q, held in the low bits of `shifted`.
     let shifted = f64x4::splat(4.0) * t + f64x4::splat(ROUND);
     let q = shifted - f64x4::splat(ROUND);
     let z = (t - f64x4::splat(0.25) * q) * f64x4::splat(std::f64::consts::TAU);

@@ -5,9 +5,9 @@
 //! with the straight segment between end points (the secant), widened by how
 //! far the curve bows away from it, and refines them on the curve itself.
 
+use crate::lanes::exp_m1;
 use crate::periodic::Vec3;
-use bytemuck::cast;
-use wide::{f64x4, i64x4, CmpGt};
+use wide::f64x4;
 
 /// A particle's path over the rest of the current step: from offset `off0`
 /// (relative to its position at the start of the step) at time `t0` to
@@ -38,51 +38,6 @@ pub fn bow_factor(l: f64, e: f64) -> f64 {
     let chord = 1.0 - e / l;
     (0.125 * l * l).min(chord * chord)
 }
-
-/// e^x - 1 for x <= 0, four lanes at a time without libm, within 5e-16 (2 ulp)
-/// relative of libm's expm1 (test `exp_m1_is_within_its_bound`); libm's
-/// expm1 was a twentieth of a step. |x| <= ln2/2: its Taylor series to x^13
-/// (truncation below 1e-17); else 2^n e^r - 1 (|r| <= ln2/2), where
-/// e^x <= 0.71 leaves at most two bits to the subtraction. x below -700
-/// gives -1, which e^x - 1 rounds to there.
-#[inline(always)]
-pub fn exp_m1(x: f64x4) -> f64x4 {
-    const ROUND: f64 = 6_755_399_441_055_744.0;
-    let x = x.max(f64x4::splat(-700.0));
-    let small = x.cmp_gt(f64x4::splat(-0.5 * std::f64::consts::LN_2));
-    let shifted = x * f64x4::splat(std::f64::consts::LOG2_E) + f64x4::splat(ROUND);
-    let n = small.blend(f64x4::ZERO, shifted - f64x4::splat(ROUND));
-    // r = x - n ln2 with ln2 in two parts (the high one exact times n < 2^11).
-    let r = (x - n * f64x4::splat(LN2_HI)) - n * f64x4::splat(LN2_LO);
-    // e^r - 1 = r (1 + r/2 + r^2/6 + ... + r^12/13!)
-    let mut p = f64x4::splat(1.0 / 6_227_020_800.0);
-    for k in [
-        479_001_600.0,
-        39_916_800.0,
-        3_628_800.0,
-        362_880.0,
-        40_320.0,
-        5040.0,
-        720.0,
-        120.0,
-        24.0,
-        6.0,
-        2.0,
-        1.0,
-    ] {
-        p = p * r + f64x4::splat(1.0 / k);
-    }
-    let em1_r = r * p;
-    // 2^n (em1_r + 1) - 1, 2^n from n's integer bits in the exponent field.
-    let n_int = cast::<_, i64x4>(small.blend(f64x4::splat(ROUND), shifted))
-        - cast::<_, i64x4>(f64x4::splat(ROUND));
-    let scaled: f64x4 = cast(cast::<_, i64x4>(em1_r + f64x4::ONE) + (n_int << 52));
-    small.blend(em1_r, scaled - f64x4::ONE)
-}
-
-/// ln 2 in two parts: 0.693145751953125 (exact in 24 bits) and the rest.
-const LN2_HI: f64 = 0.693_145_751_953_125;
-const LN2_LO: f64 = 1.428_606_820_309_417_3e-6;
 
 impl Path {
     /// A path starting at time `t0` (s into a step of length `dt`) with
@@ -227,36 +182,5 @@ mod tests {
         assert!((p.disp - v * 4e-6).norm() < 1e-18);
         assert_eq!(p.velocity_at(3e-6, v, Vec3::zeros(), f64::INFINITY), v);
         assert_eq!(p.end_velocity(v, Vec3::zeros()), v);
-    }
-
-    #[test]
-    fn exp_m1_is_within_its_bound() {
-        let mut worst = 0.0f64;
-        let xs: Vec<f64> = (0..100_000)
-            .map(|i| -(10f64.powf(-12.0 + 15.0 * i as f64 / 99_999.0)))
-            .chain([
-                0.0,
-                -0.5 * std::f64::consts::LN_2,
-                -1.0,
-                -700.0,
-                -745.0,
-                -1e300,
-            ])
-            .collect();
-        for c in xs.chunks(4) {
-            let mut lanes = [c[0]; 4];
-            lanes[..c.len()].copy_from_slice(c);
-            let got = exp_m1(f64x4::from(lanes)).to_array();
-            for (x, g) in lanes.iter().zip(got) {
-                let exact = x.exp_m1();
-                let err = if exact == 0.0 {
-                    g.abs()
-                } else {
-                    (g / exact - 1.0).abs()
-                };
-                worst = worst.max(err);
-            }
-        }
-        assert!(worst < 5e-16, "largest relative error {worst:e}");
     }
 }

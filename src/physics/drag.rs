@@ -1,11 +1,12 @@
 //! Particle response to the gas: slip correction, drag correction, relaxation
 //! time and Stokes numbers (docs/model.md section 3).
 
+use crate::lanes::{exp_m1_reduced, times_power_of_two, ROUND};
 use crate::physics::gas::Gas;
 use crate::physics::turbulence::Turbulence;
 use bytemuck::cast;
 use serde::Serialize;
-use wide::{f64x4, i64x4, u64x4, CmpGt};
+use wide::{f64x4, u64x4, CmpGt};
 
 /// Cunningham slip correction C_c = 1 + Kn (1.257 + 0.4 exp(-1.1/Kn)), Kn = 2 lambda / d.
 pub fn cunningham(diameter_m: f64, mean_free_path_m: f64) -> f64 {
@@ -67,8 +68,6 @@ pub fn relaxation_times(
 /// (0 gives 2^-703).
 #[inline(always)]
 fn pow_0687(x: f64x4) -> f64x4 {
-    // 1.5 * 2^52: adding it rounds to the nearest integer, held in the low bits.
-    const ROUND: f64 = 6_755_399_441_055_744.0;
     let bits: u64x4 = cast(x);
     // Exponent: the biased exponent under the bits of 2^52, then unbiased.
     let two52: u64x4 = cast(f64x4::splat(4_503_599_627_370_496.0));
@@ -99,30 +98,7 @@ fn pow_0687(x: f64x4) -> f64x4 {
     let shifted = (y_hi + y_lo) + f64x4::splat(ROUND);
     let n = shifted - f64x4::splat(ROUND);
     let r = ((y_hi - n) + y_lo) * f64x4::splat(std::f64::consts::LN_2);
-    // e^r, |r| <= 0.347: terms to r^13/13! leave less than 1e-17.
-    let mut p = f64x4::splat(1.0 / 6_227_020_800.0);
-    for k in [
-        479_001_600.0,
-        39_916_800.0,
-        3_628_800.0,
-        362_880.0,
-        40_320.0,
-        5040.0,
-        720.0,
-        120.0,
-        24.0,
-        6.0,
-        2.0,
-        1.0,
-        1.0,
-    ] {
-        p = p * r + f64x4::splat(1.0 / k);
-    }
-    // 2^n from n's integer bits, added to the exponent field.
-    // (shifted and ROUND share their exponent, so their bits differ by n.)
-    let n_int = cast::<_, i64x4>(shifted) - cast::<_, i64x4>(f64x4::splat(ROUND));
-    let scaled: i64x4 = cast::<_, i64x4>(p) + (n_int << 52);
-    cast(scaled)
+    times_power_of_two(exp_m1_reduced(r) + f64x4::ONE, shifted)
 }
 
 /// The three Stokes numbers of a particle size.
