@@ -219,37 +219,51 @@ impl Blocks {
     }
 
     /// Each block's mean end offset over its particles' `paths` (storage in
-    /// the grid's cell order), summed cell by cell in a fixed order.
+    /// the grid's cell order), summed cell by cell in a fixed order, plane
+    /// by plane of blocks. An empty block's reference is NaN, which the
+    /// spread's f64::max passes over.
     fn measure(&mut self, paths: &[Path], grid: &CellGrid) {
         let (g, nb) = (self.grid_n, self.n);
         self.reference.resize(nb * nb * nb, Vec3::zeros());
         self.count.resize(nb * nb * nb, 0);
         self.reference
-            .par_iter_mut()
-            .zip(self.count.par_iter_mut())
+            .par_chunks_mut(nb * nb)
+            .zip(self.count.par_chunks_mut(nb * nb))
             .enumerate()
-            .for_each(|(b, (d, count))| {
-                let (bx, by, bz) = (b / (nb * nb), (b / nb) % nb, b % nb);
-                let (mut sum, mut n) = (Vec3::zeros(), 0u32);
-                for x in bx * BLOCK..((bx + 1) * BLOCK).min(g) {
-                    for y in by * BLOCK..((by + 1) * BLOCK).min(g) {
-                        // A row of cells along z is one range of slots.
-                        let row = (x * g + y) * g;
-                        let from = grid.cell_range(row + bz * BLOCK).start;
-                        let to = grid.cell_range(row + ((bz + 1) * BLOCK).min(g) - 1).end;
-                        for q in &paths[from..to] {
-                            sum += q.off0 + q.disp;
+            .for_each(|(bx, (reference, count))| {
+                let xs = bx * BLOCK..((bx + 1) * BLOCK).min(g);
+                for by in 0..nb {
+                    let ys = by * BLOCK..((by + 1) * BLOCK).min(g);
+                    for bz in 0..nb {
+                        let (z0, z1) = (bz * BLOCK, ((bz + 1) * BLOCK).min(g));
+                        let (mut sum, mut n) = (Vec3::zeros(), 0u32);
+                        for x in xs.clone() {
+                            for y in ys.clone() {
+                                // A row of cells along z is one range of slots.
+                                let row = (x * g + y) * g;
+                                let (from, to) = (
+                                    grid.cell_range(row + z0).start,
+                                    grid.cell_range(row + z1 - 1).end,
+                                );
+                                for q in &paths[from..to] {
+                                    sum += q.off0 + q.disp;
+                                }
+                                n += (to - from) as u32;
+                            }
                         }
-                        n += (to - from) as u32;
+                        count[by * nb + bz] = n;
+                        reference[by * nb + bz] = if n > 0 {
+                            sum / n as f64
+                        } else {
+                            Vec3::repeat(f64::NAN)
+                        };
                     }
                 }
-                *count = n;
-                *d = if n > 0 { sum / n as f64 } else { Vec3::zeros() };
             });
     }
 
     /// The largest difference of the references of two non-empty blocks
-    /// that are periodic neighbours (or one block), m.
+    /// that are periodic neighbours (or one block), m (0 with no pair).
     fn spread(&self) -> f64 {
         // The forward neighbours only: the difference is symmetric.
         let n = self.n;
@@ -267,6 +281,7 @@ impl Blocks {
         // squared distances (sqrt is monotonic, so the largest is the same
         // to the bit): a tenth of the step went here while it was a pass per
         // block with its 13 wrapped neighbour indices.
+        let refs = &self.reference;
         let largest_sq = (0..n)
             .into_par_iter()
             .map(|x| {
@@ -275,13 +290,26 @@ impl Blocks {
                     let row = (x * n + y) * n;
                     for d in FORWARD_NEIGHBOURS {
                         let other = (wrap(x as isize + d[0]) * n + wrap(y as isize + d[1])) * n;
-                        for z in 0..n {
-                            let (b, o) = (row + z, other + wrap(z as isize + d[2]));
-                            if self.count[b] > 0 && self.count[o] > 0 {
-                                largest = largest
-                                    .max((self.reference[b] - self.reference[o]).norm_squared());
-                            }
-                        }
+                        // Empty blocks hold NaN, which max passes over.
+                        let (a, o) = (&refs[row..row + n], &refs[other..other + n]);
+                        let sq = |p: &Vec3, q: &Vec3| (p - q).norm_squared();
+                        // Block z against block z + d[2]: the row's interior
+                        // without wrapping, then the end that wraps.
+                        largest = match d[2] {
+                            0 => a.iter().zip(o).fold(largest, |m, (p, q)| m.max(sq(p, q))),
+                            1 => a[..n - 1]
+                                .iter()
+                                .zip(&o[1..])
+                                .fold(largest.max(sq(&a[n - 1], &o[0])), |m, (p, q)| {
+                                    m.max(sq(p, q))
+                                }),
+                            _ => a[1..]
+                                .iter()
+                                .zip(&o[..n - 1])
+                                .fold(largest.max(sq(&a[0], &o[n - 1])), |m, (p, q)| {
+                                    m.max(sq(p, q))
+                                }),
+                        };
                     }
                 }
                 largest
@@ -582,6 +610,41 @@ impl PairSearch {
 mod tests {
     use super::*;
     use rand::Rng;
+
+    #[test]
+    fn block_spread_is_the_largest_neighbour_difference() {
+        // Against every pair of periodic neighbours (26 a block) by brute
+        // force, with some blocks empty, for 1 to 5 blocks an edge.
+        let mut rng = crate::rng::stream(4, crate::rng::Purpose::Placement, 0, 0);
+        for n in 1..=5usize {
+            let mut blocks = Blocks {
+                n,
+                ..Blocks::default()
+            };
+            for _ in 0..n * n * n {
+                let empty = rng.gen::<f64>() < 0.3;
+                blocks.count.push(if empty { 0 } else { 1 });
+                blocks.reference.push(if empty {
+                    Vec3::repeat(f64::NAN)
+                } else {
+                    Vec3::new(rng.gen(), rng.gen(), rng.gen())
+                });
+            }
+            let mut largest: f64 = 0.0;
+            let at = |c: [usize; 3]| (c[0] * n + c[1]) * n + c[2];
+            for b in 0..n * n * n {
+                let c = [b / (n * n), (b / n) % n, b % n];
+                for d in 0..27 {
+                    let o = [d / 9, (d / 3) % 3, d % 3].map(|k| k + n - 1);
+                    let o = at([0, 1, 2].map(|k| (c[k] + o[k]) % n));
+                    if blocks.count[b] > 0 && blocks.count[o] > 0 {
+                        largest = largest.max((blocks.reference[b] - blocks.reference[o]).norm());
+                    }
+                }
+            }
+            assert_eq!(blocks.spread(), largest, "{n} blocks an edge");
+        }
+    }
 
     #[test]
     fn single_precision_test_keeps_every_pair_within_reach() {
