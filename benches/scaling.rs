@@ -22,7 +22,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
 use sootpath::lanes::exp_m1;
-use sootpath::physics::drag::relaxation_times;
+use sootpath::physics::drag::{cunningham, relaxation_times};
 use sootpath::physics::gas::{Gas, P_ATM_PA};
 use sootpath::rng::{Purpose, Streams};
 use std::path::Path;
@@ -182,11 +182,11 @@ fn medians(runs: usize, f: impl Fn() -> Measure) -> Medians {
 /// The wall time, s, of the libm and random work alone that the baseline's
 /// fluid model asks of every particle-step, at N = 1e5 over 100 steps on
 /// `threads` threads: three normal draws from the particle's own stream and,
-/// four particles at a time, the relaxation time (Schiller-Naumann
-/// x^0.687) and the e^x - 1 of the exact response, reading and writing one
-/// f64 per particle (a lower bound on the fluid stage with these generators
-/// and this arithmetic). Median of `runs`.
-fn fluid_floor(threads: usize, runs: usize) -> f64 {
+/// four particles at a time (`lanes`) or one at a time with libm, the
+/// relaxation time (Schiller-Naumann x^0.687) and the e^x - 1 of the exact
+/// response, reading and writing one f64 per particle (a lower bound on the
+/// fluid stage with these generators and this arithmetic). Median of `runs`.
+fn fluid_floor(threads: usize, runs: usize, lanes: bool) -> f64 {
     const N: usize = 100_000;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -215,9 +215,22 @@ fn fluid_floor(threads: usize, runs: usize) -> f64 {
                         let w = f64x4::from(std::array::from_fn(|j| {
                             w[j.min(w.len() - 1)] + 1e-300 * o[j.min(o.len() - 1)]
                         }));
-                        let tau = relaxation_times(f64x4::splat(5e-6), 2250.0, w, &gas);
-                        let r = f64x4::from(xi) + tau + exp_m1(f64x4::splat(-5e-6) / tau);
-                        o.copy_from_slice(&r.to_array()[..o.len()]);
+                        let r = if lanes {
+                            let tau = relaxation_times(f64x4::splat(5e-6), 2250.0, w, &gas);
+                            (f64x4::from(xi) + tau + exp_m1(f64x4::splat(-5e-6) / tau)).to_array()
+                        } else {
+                            // The same numbers one particle at a time with libm's pow and expm1.
+                            let w = w.to_array();
+                            std::array::from_fn(|j| {
+                                let re = w[j] * 5e-6 / gas.kinematic_viscosity_m2_s;
+                                let tau = 2250.0 * 25e-12 * cunningham(5e-6, gas.mean_free_path_m)
+                                    / (18.0
+                                        * gas.dynamic_viscosity_pa_s
+                                        * (1.0 + 0.15 * re.powf(0.687)));
+                                xi[j] + tau + (-5e-6 / tau).exp_m1()
+                            })
+                        };
+                        o.copy_from_slice(&r[..o.len()]);
                     }
                 });
         }
@@ -283,7 +296,8 @@ fn main() {
         "  stages, ns of wall per particle-step: {}",
         split.join(", ")
     );
-    let floor = fluid_floor(threads, runs);
+    let floor = fluid_floor(threads, runs, true);
+    let floor_libm = fluid_floor(threads, runs, false);
     let contacts = base
         .stages
         .iter()
@@ -291,9 +305,10 @@ fn main() {
         .map_or(0.0, |s| s.1);
     let outside = wall - base.stepping;
     println!(
-        "  floor: the fluid model's draws, relaxation times and e^x - 1 alone take {floor:.3} s; with the \
-         serial contacts ({contacts:.3} s) and the time outside the step ({outside:.3} s) that is \
-         {:.3} s before any pair search, sort or end positions",
+        "  floor: the fluid model's draws, relaxation times and e^x - 1 alone take {floor:.3} s \
+         ({floor_libm:.3} s with libm's pow and expm1 a particle at a time); with the serial \
+         contacts ({contacts:.3} s) and the time outside the step ({outside:.3} s) that is {:.3} s \
+         before any pair search, sort or end positions",
         floor + contacts + outside
     );
 
@@ -305,12 +320,12 @@ fn main() {
     });
     println!(
         "correlated vs langevin, N = 1e5, 100 steps: {:.3} s vs {:.3} s wall, ratio {:.2} \
-         (stepping {:.2}) (target <= 1.6: {})",
+         (stepping {:.2}; target: stepping <= 1.3: {})",
         c.wall,
         l.wall,
         c.wall / l.wall,
         c.stepping / l.stepping,
-        verdict(c.wall / l.wall <= 1.6)
+        verdict(c.stepping / l.stepping <= 1.3)
     );
 
     let m6 = medians(runs, || run_case(1_000_000, 100, threads, &[], &out));
