@@ -4,9 +4,8 @@
 
 mod common;
 
-use common::{case, run_case};
-use sootpath::run::{resume, run_observed, Checkpoint, RunControl};
-use std::sync::atomic::{AtomicBool, Ordering};
+use common::{case, interrupted_and_resumed, run_case};
+use sootpath::run::Checkpoint;
 
 fn interrupted_then_resumed(overrides: &[&str]) {
     let mut o = vec![
@@ -18,33 +17,11 @@ fn interrupted_then_resumed(overrides: &[&str]) {
     o.extend_from_slice(overrides);
     let c = case("cases/paper/baseline.toml", &o);
     let whole = run_case(&c, 2);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("run.checkpoint.json");
-    let stop = AtomicBool::new(false);
-    let control = RunControl {
-        checkpoint: Some(&path),
-        threads: 2,
-        progress: false,
-        interrupt: Some(&stop),
-    };
     // Interrupted at step 27: the checkpoint of step 20 is the last one.
-    let e = run_observed(&c, &control, &mut |sim| {
-        if sim.step == 27 {
-            stop.store(true, Ordering::Relaxed);
-        }
-    })
-    .err()
-    .expect("the run was interrupted");
-    assert!(e.to_string().contains("checkpoint"), "{e}");
-    let saved = Checkpoint::read(&path).unwrap();
     // Resumed on another thread count: results do not depend on it.
-    let control = RunControl {
-        checkpoint: None,
-        threads: 1,
-        progress: false,
-        interrupt: None,
-    };
-    let resumed = resume(saved, &control).unwrap();
+    let (e, resumed) = interrupted_and_resumed(&c, 27);
+    assert!(e.contains("checkpoint"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
     assert_eq!(resumed.sim.step, whole.sim.step);
     assert!(
         whole.sim.counts.agglomerations > 0,

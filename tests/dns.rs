@@ -5,10 +5,8 @@
 
 mod common;
 
-use common::{case, repo, run_case};
+use common::{case, interrupted_and_resumed, repo, run_case};
 use sootpath::input::config::Case;
-use sootpath::run::{resume, run_observed, Checkpoint, RunControl};
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The baseline at 16^3, ghost tracers of 100 um (R well below eta =
 /// 0.58 mm) so that contacts happen in a short run.
@@ -87,29 +85,7 @@ fn one_and_two_threads_give_the_same_run() {
 fn a_resumed_dns_run_is_the_uninterrupted_run() {
     let c = dns_case(&["run.checkpoint_interval_s=4e-3"]);
     let whole = run_case(&c, 2);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("run.checkpoint.json");
-    let stop = AtomicBool::new(false);
-    let control = RunControl {
-        checkpoint: Some(&path),
-        threads: 2,
-        progress: false,
-        interrupt: Some(&stop),
-    };
-    run_observed(&c, &control, &mut |sim| {
-        if sim.step == 11 {
-            stop.store(true, Ordering::Relaxed);
-        }
-    })
-    .err()
-    .expect("the run was interrupted");
-    let control = RunControl {
-        checkpoint: None,
-        threads: 1,
-        progress: false,
-        interrupt: None,
-    };
-    let resumed = resume(Checkpoint::read(&path).unwrap(), &control).unwrap();
+    let (_, resumed) = interrupted_and_resumed(&c, 11);
     assert_eq!(resumed.sim.counts, whole.sim.counts);
     assert_eq!(resumed.sim.particles.pos, whole.sim.particles.pos);
     assert_eq!(resumed.sim.particles.vel, whole.sim.particles.vel);

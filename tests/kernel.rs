@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{case, run_case};
+use common::{case, interrupted_and_resumed, run_case};
 use serde_json::Value;
 use sootpath::input::config::Case;
 use std::f64::consts::PI;
@@ -302,8 +302,6 @@ fn bad_kernel_keys_are_refused_by_name() {
 /// 3 threads, and the same after a checkpoint and resume.
 #[test]
 fn a_dns_kernel_is_the_same_for_any_thread_count_and_after_a_resume() {
-    use sootpath::run::{resume, run_observed, Checkpoint, RunControl};
-    use std::sync::atomic::{AtomicBool, Ordering};
     let c = case(
         "cases/paper/baseline.toml",
         &[
@@ -327,29 +325,7 @@ fn a_dns_kernel_is_the_same_for_any_thread_count_and_after_a_resume() {
     assert!(num(&one, "shell_pairs_sampled") > 0.0, "{one}");
     assert!(num(&one, "contacts") > 0.0, "{one}");
     assert_eq!(one, kernel_of(&c, 3));
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("run.checkpoint.json");
-    let stop = AtomicBool::new(false);
-    let control = RunControl {
-        checkpoint: Some(&path),
-        threads: 2,
-        progress: false,
-        interrupt: Some(&stop),
-    };
-    run_observed(&c, &control, &mut |sim| {
-        if sim.step == 11 {
-            stop.store(true, Ordering::Relaxed);
-        }
-    })
-    .err()
-    .expect("the run was interrupted");
-    let control = RunControl {
-        checkpoint: None,
-        threads: 1,
-        progress: false,
-        interrupt: None,
-    };
-    let resumed = resume(Checkpoint::read(&path).unwrap(), &control).unwrap();
+    let (_, resumed) = interrupted_and_resumed(&c, 11);
     let k = sootpath::output::run_dir::summary(&resumed)["kernel"].clone();
     assert_eq!(k, one);
 }

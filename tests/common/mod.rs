@@ -2,9 +2,10 @@
 #![allow(dead_code)]
 
 use sootpath::input::config::Case;
-use sootpath::run::{run, RunControl, RunResult};
+use sootpath::run::{resume, run, run_observed, Checkpoint, RunControl, RunResult};
 use sootpath::study::sweep::{self, Sweep, SweepControl};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
@@ -26,6 +27,36 @@ pub fn run_case(case: &Case, threads: usize) -> RunResult {
         },
     )
     .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `case` (which must write checkpoints) run on 2 threads and interrupted
+/// at step `stop_at`, then resumed from its last checkpoint on 1 thread:
+/// the interruption's message and the resumed run.
+pub fn interrupted_and_resumed(case: &Case, stop_at: u64) -> (String, RunResult) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.checkpoint.json");
+    let stop = AtomicBool::new(false);
+    let control = RunControl {
+        checkpoint: Some(&path),
+        threads: 2,
+        progress: false,
+        interrupt: Some(&stop),
+    };
+    let e = run_observed(case, &control, &mut |sim| {
+        if sim.step == stop_at {
+            stop.store(true, Ordering::Relaxed);
+        }
+    })
+    .err()
+    .expect("the run was interrupted");
+    let control = RunControl {
+        checkpoint: None,
+        threads: 1,
+        progress: false,
+        interrupt: None,
+    };
+    let resumed = resume(Checkpoint::read(&path).unwrap(), &control).unwrap();
+    (e.to_string(), resumed)
 }
 
 /// Reads a CSV into rows of (header -> value) maps.
