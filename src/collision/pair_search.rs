@@ -194,9 +194,8 @@ struct Blocks {
     n: usize,
     /// Each cell's block.
     of_cell: Vec<u32>,
-    /// Each block's reference end offset, m, and its particle count.
+    /// Each block's reference end offset, m (NaN for an empty block).
     reference: Vec<Vec3>,
-    count: Vec<u32>,
 }
 
 impl Blocks {
@@ -225,12 +224,10 @@ impl Blocks {
     fn measure(&mut self, paths: &[Path], grid: &CellGrid) {
         let (g, nb) = (self.grid_n, self.n);
         self.reference.resize(nb * nb * nb, Vec3::zeros());
-        self.count.resize(nb * nb * nb, 0);
         self.reference
             .par_chunks_mut(nb * nb)
-            .zip(self.count.par_chunks_mut(nb * nb))
             .enumerate()
-            .for_each(|(bx, (reference, count))| {
+            .for_each(|(bx, reference)| {
                 let xs = bx * BLOCK..((bx + 1) * BLOCK).min(g);
                 for by in 0..nb {
                     let ys = by * BLOCK..((by + 1) * BLOCK).min(g);
@@ -251,7 +248,6 @@ impl Blocks {
                                 n += (to - from) as u32;
                             }
                         }
-                        count[by * nb + bz] = n;
                         reference[by * nb + bz] = if n > 0 {
                             sum / n as f64
                         } else {
@@ -623,7 +619,6 @@ mod tests {
             };
             for _ in 0..n * n * n {
                 let empty = rng.gen::<f64>() < 0.3;
-                blocks.count.push(if empty { 0 } else { 1 });
                 blocks.reference.push(if empty {
                     Vec3::repeat(f64::NAN)
                 } else {
@@ -637,7 +632,8 @@ mod tests {
                 for d in 0..27 {
                     let o = [d / 9, (d / 3) % 3, d % 3].map(|k| k + n - 1);
                     let o = at([0, 1, 2].map(|k| (c[k] + o[k]) % n));
-                    if blocks.count[b] > 0 && blocks.count[o] > 0 {
+                    let occupied = |k: usize| !blocks.reference[k].x.is_nan();
+                    if occupied(b) && occupied(o) {
                         largest = largest.max((blocks.reference[b] - blocks.reference[o]).norm());
                     }
                 }
