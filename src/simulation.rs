@@ -314,15 +314,8 @@ impl Simulation {
         let us = toward(&forces, &self.target, &p.us);
         let extents = self.search.extents_mut();
         extents.resize(n, 0.0);
-        let rest = Path::start(
-            0.0,
-            Vec3::zeros(),
-            Vec3::zeros(),
-            Vec3::zeros(),
-            f64::INFINITY,
-            dt,
-        );
-        self.paths.resize(n, rest);
+        // Every slot is written below.
+        self.paths.resize(n, Path::default());
         self.paths
             .par_chunks_mut(PASS_CHUNK)
             .zip(extents.par_chunks_mut(PASS_CHUNK))

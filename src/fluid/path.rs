@@ -15,7 +15,7 @@ use wide::f64x4;
 /// fluid velocity seen and its relaxation time are kept with the particle
 /// (velocity, `us`, `tau`), not here: a path is written for every particle
 /// every step, and it is the largest array of the step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Path {
     pub t0: f64,
     pub off0: Vec3,
