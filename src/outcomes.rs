@@ -82,13 +82,8 @@ impl Simulation {
                 self.paths[k] = Path::start(t, self.offset_at(k, t), v, us, tau, dt);
                 self.particles.vel[k] = v;
                 self.queue.invalidate(k);
-                self.search.path_changed(
-                    k,
-                    &self.paths[k],
-                    self.particles.diameter[k],
-                    &self.grid,
-                    dt,
-                );
+                self.search
+                    .path_changed(k, &self.paths[k], self.particles.diameter[k], dt);
             }
             // A rebound without normal separation (e = 0 with sliding) leaves
             // the pair touching: an encounter until apart, so that it is not
@@ -238,8 +233,7 @@ impl Simulation {
         self.queue.invalidate(a);
         self.sum_d += m.diameter - di - dj;
         self.n_alive -= 1;
-        self.search
-            .path_changed(a, &self.paths[a], m.diameter, &self.grid, dt);
+        self.search.path_changed(a, &self.paths[a], m.diameter, dt);
         self.retest(a, t);
     }
 

@@ -11,7 +11,7 @@ use crate::collision::cells::{CellGrid, CellIndex};
 use crate::collision::contact_queue::ContactQueue;
 use crate::collision::detection::{disc_normal, stochastic_probability};
 use crate::collision::encounters::Encounters;
-use crate::collision::pair_search::{Motion, PairSearch};
+use crate::collision::pair_search::{Motion, PairSearch, SharedFlow};
 use crate::collision::stochastic_cells::StochasticCells;
 use crate::fluid::forces::Forces;
 use crate::fluid::path::Path;
@@ -345,9 +345,9 @@ impl Simulation {
     }
 
     /// The cell list for trajectory detection, sized by the pair search:
-    /// by the extents relative to the reference motion of each block of
-    /// cells where they need smaller cells than the absolute ones (a smooth
-    /// flow carries neighbours together), else by the absolute ones.
+    /// by the extents relative to the flow's motion where they need smaller
+    /// cells than the absolute ones (a smooth flow carries neighbours
+    /// together), else by the absolute ones.
     fn stage_cells_for_trajectories(&mut self) -> Result<(), SimulationError> {
         let dt = self.settings.dt;
         let current = self.grid.cells_per_edge();
@@ -356,10 +356,19 @@ impl Simulation {
         // Only where neighbours move alike can relative extents be smaller:
         // under independent velocities the pass would be wasted (it was a
         // quarter of a langevin step).
-        let mut relative = current > 0 && self.fluid.neighbours_move_alike();
-        if relative {
-            self.search.relative_extents(&self.paths, &self.grid, dt);
-            if self.search.needed_reach(&self.particles.diameter) >= absolute {
+        let shared = self.fluid.shared_flow().filter(|_| current > 0);
+        let flow = shared.map(|(gradient_bound, frame_acceleration)| SharedFlow {
+            gradient_bound,
+            seen: &self.particles.us,
+            tau: &self.tau,
+            frame_acceleration,
+        });
+        let mut relative = false;
+        if let Some(flow) = &flow {
+            relative =
+                self.search
+                    .relative_extents(&self.paths, &self.particles.diameter, flow, dt);
+            if relative && self.search.needed_reach(&self.particles.diameter) >= absolute {
                 self.search.absolute_extents(&self.paths);
                 relative = false;
             }
@@ -371,9 +380,17 @@ impl Simulation {
         if current != n {
             self.sort_storage(n, Sort::MidStep);
             if relative {
-                // New cells, new references: where they need larger cells
-                // than these, the absolute extents decide.
-                self.search.relative_extents(&self.paths, &self.grid, dt);
+                // The sort moved the particles but not the references: measure
+                // again (the same extents, summed in the new order).
+                let (gradient_bound, frame_acceleration) = shared.expect("relative extents");
+                let flow = SharedFlow {
+                    gradient_bound,
+                    seen: &self.particles.us,
+                    tau: &self.tau,
+                    frame_acceleration,
+                };
+                self.search
+                    .relative_extents(&self.paths, &self.particles.diameter, &flow, dt);
                 if self.search.needed_reach(&self.particles.diameter) > self.grid.cell_edge() {
                     self.search.absolute_extents(&self.paths);
                     let m = self.cells_for_extents(n)?;

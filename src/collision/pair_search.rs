@@ -5,7 +5,7 @@
 //! (`curved_contact`); and the re-test of a particle whose path changed
 //! during the step.
 
-use crate::collision::cells::{CellGrid, FORWARD_NEIGHBOURS};
+use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::curved_contact::{first_contact, Mover};
 use crate::collision::detection::within_reach;
@@ -85,15 +85,14 @@ impl Reaches {
         inside.move_mask() as u32 & valid
     }
 
-    /// Whether slots `a` and `b` lie within their reaches of each other plus
-    /// `extra`, the nearest images across the periodic faces of a box of
-    /// edge `edge`.
+    /// Whether slots `a` and `b` lie within their reaches of each other, the
+    /// nearest images across the periodic faces of a box of edge `edge`.
     #[inline(always)]
-    fn near_pair(&self, a: usize, b: usize, edge: f32, extra: f32) -> bool {
+    fn near_pair(&self, a: usize, b: usize, edge: f32) -> bool {
         let (p, q) = (self.near[a], self.near[b]);
         let half = 0.5 * edge;
         let d = |k: usize| nearest_image(q[k] - p[k], edge, half);
-        let (dx, dy, dz, s) = (d(0), d(1), d(2), p[3] + q[3] + extra);
+        let (dx, dy, dz, s) = (d(0), d(1), d(2), p[3] + q[3]);
         dx * dx + dy * dy + dz * dz <= s * s
     }
 }
@@ -132,197 +131,63 @@ impl Motion<'_> {
 /// The pair search's scratch, reused every step.
 ///
 /// A pair's separation changes by the difference of the two displacements,
-/// which in a smooth flow is far smaller than either. So each particle's
-/// extent is measured from its block's *reference* motion (the mean end
-/// offset of the particles of a block of BLOCK^3 cells, reached linearly over
-/// the step): if the references of neighbouring blocks differ by at most
-/// `spread`, a pair in neighbouring cells (so in the same or neighbouring
-/// blocks) can only touch if its start separation is within the two radii,
-/// the two relative extents and `spread`. Each extent holds half
-/// of `spread`, so the reach of a pair is still the sum of two reaches, and
-/// cells can be as small as the relative motion allows, not the absolute.
-#[derive(Debug)]
+/// which in a smooth flow is far smaller than either. So where the motion
+/// model has a flow that carries neighbours alike (`SharedFlow`), each
+/// particle's extent is measured from its own *reference motion*, the
+/// flow's displacement at its start position reached linearly over the step
+/// (plus one offset common to all). Two references differ by at most
+/// lambda |r0|, lambda the flow's gradient bound times dt and r0 the start
+/// separation, so a pair can only touch if
+/// |r0| (1 - lambda) <= the two radii and the two relative extents: each
+/// stored extent is scaled to (e + lambda d/2) / (1 - lambda), the reach of a
+/// pair is still the sum of two reaches, and cells can be as small as the
+/// relative motion allows, not the absolute. Nothing here depends on the
+/// cells or on how far apart the two are.
+#[derive(Debug, Default)]
 pub struct PairSearch {
     reaches: Reaches,
     chunk_candidates: Vec<Vec<Candidate>>,
-    /// Each path's largest distance from its block's reference motion plus
-    /// half the spread (or, with `relative` false, from its start), m.
+    /// Each path's largest distance from its reference motion, scaled as
+    /// above (or, with `relative` None, from its start), m.
     extent: Vec<f64>,
-    blocks: Blocks,
-    /// Whether the extents are relative to the blocks' references.
-    relative: bool,
-    /// The largest difference of the references of neighbouring blocks, m.
-    spread: f64,
+    /// Each particle's reference end offset, m (relative extents only).
+    reference: Vec<Vec3>,
+    /// lambda of the step, while the extents are relative to the references.
+    relative: Option<f64>,
     d_max: f64,
     ext_max: f64,
 }
 
-impl Default for PairSearch {
-    fn default() -> Self {
-        PairSearch {
-            reaches: Reaches::default(),
-            chunk_candidates: (0..CHUNKS).map(|_| Vec::new()).collect(),
-            extent: Vec::new(),
-            blocks: Blocks::default(),
-            relative: false,
-            spread: 0.0,
-            d_max: 0.0,
-            ext_max: 0.0,
-        }
-    }
+/// What the pair search needs of a flow that carries neighbours alike: a
+/// bound on its gradient (so on how fast two references part) and the
+/// fluid velocity at each particle's start position.
+#[derive(Debug, Clone, Copy)]
+pub struct SharedFlow<'a> {
+    /// |u(x + r) - u(x)| <= gradient_bound |r| everywhere, 1/s.
+    pub gradient_bound: f64,
+    /// Each particle's fluid velocity seen (u_s), m/s.
+    pub seen: &'a [Vec3],
+    /// tau_p of each particle, s (infinite for tracers).
+    pub tau: &'a [f64],
+    /// u_s = u - tau_p a: the frame acceleration a, m/s^2 (zero for tracers).
+    pub frame_acceleration: Vec3,
 }
 
-/// Cells per edge of a block, the unit of reference motion: large enough
-/// that the blocks are few (their references and spread cost little to
-/// find), small enough that a smooth flow varies little across one. In a
-/// correlated run the relative displacement over a step is about
-/// |grad u| dt of the separation (0.05-0.3 at dt = 1e-3 s at the baseline),
-/// so the spread grows with the block: 2 cut the correlated baseline's step
-/// by half (cells and pairs together), 1 and 4 by less (measured at
-/// dt = 1e-3 s, N = 5e4 and 2.5e5). 3 takes 10 % fewer instructions than 2
-/// (callgrind, 50 steps) but more wall time: its wider reach sends more
-/// pairs to the narrow phase (cells and pairs 2.8-3.8 s against 2.4-3.4 s
-/// over 10,000 collisions of the correlated baseline at dt = 1e-3 s).
-const BLOCK: usize = 2;
-
-/// The blocks of cells of one grid, each with its reference motion.
-#[derive(Debug, Default)]
-struct Blocks {
-    /// Cells per edge of the grid the map is for (0: none yet).
-    grid_n: usize,
-    /// Blocks per edge.
-    n: usize,
-    /// Each cell's block.
-    of_cell: Vec<u32>,
-    /// Each block's reference end offset, m (NaN for an empty block).
-    reference: Vec<Vec3>,
-}
-
-impl Blocks {
-    /// Maps the cells of `grid` to blocks of BLOCK^3 cells (fewer at the far
-    /// faces), once per grid size.
-    fn map(&mut self, grid: &CellGrid) {
-        let g = grid.cells_per_edge();
-        if self.grid_n == g {
-            return;
+impl SharedFlow<'_> {
+    /// The flow's velocity at particle `k`'s start position, m/s.
+    fn at(&self, k: usize) -> Vec3 {
+        let tau = self.tau[k];
+        if tau.is_finite() {
+            self.seen[k] + self.frame_acceleration * tau
+        } else {
+            self.seen[k]
         }
-        self.grid_n = g;
-        self.n = g.div_ceil(BLOCK);
-        let nb = self.n;
-        self.of_cell = (0..g * g * g)
-            .map(|c| {
-                let (x, y, z) = (c / (g * g) / BLOCK, (c / g) % g / BLOCK, c % g / BLOCK);
-                ((x * nb + y) * nb + z) as u32
-            })
-            .collect();
-    }
-
-    /// Each block's mean end offset over its particles' `paths` (storage in
-    /// the grid's cell order), summed cell by cell in a fixed order, plane
-    /// by plane of blocks. An empty block's reference is NaN, which the
-    /// spread's f64::max passes over.
-    fn measure(&mut self, paths: &[Path], grid: &CellGrid) {
-        let (g, nb) = (self.grid_n, self.n);
-        self.reference.resize(nb * nb * nb, Vec3::zeros());
-        self.reference
-            .par_chunks_mut(nb * nb)
-            .enumerate()
-            .for_each(|(bx, reference)| {
-                let xs = bx * BLOCK..((bx + 1) * BLOCK).min(g);
-                for by in 0..nb {
-                    let ys = by * BLOCK..((by + 1) * BLOCK).min(g);
-                    for bz in 0..nb {
-                        let (z0, z1) = (bz * BLOCK, ((bz + 1) * BLOCK).min(g));
-                        let (mut sum, mut n) = (Vec3::zeros(), 0u32);
-                        for x in xs.clone() {
-                            for y in ys.clone() {
-                                // A row of cells along z is one range of slots.
-                                let row = (x * g + y) * g;
-                                let (from, to) = (
-                                    grid.cell_range(row + z0).start,
-                                    grid.cell_range(row + z1 - 1).end,
-                                );
-                                for q in &paths[from..to] {
-                                    sum += q.off0 + q.disp;
-                                }
-                                n += (to - from) as u32;
-                            }
-                        }
-                        reference[by * nb + bz] = if n > 0 {
-                            sum / n as f64
-                        } else {
-                            Vec3::repeat(f64::NAN)
-                        };
-                    }
-                }
-            });
-    }
-
-    /// The largest difference of the references of two non-empty blocks
-    /// that are periodic neighbours (or one block), m (0 with no pair).
-    fn spread(&self) -> f64 {
-        // The forward neighbours only: the difference is symmetric.
-        let n = self.n;
-        let wrap = |v: isize| {
-            let m = n as isize;
-            (if v < 0 {
-                v + m
-            } else if v >= m {
-                v - m
-            } else {
-                v
-            }) as usize
-        };
-        // Plane by plane, a row of blocks against each neighbouring row, on
-        // squared distances (sqrt is monotonic, so the largest is the same
-        // to the bit): a tenth of the step went here while it was a pass per
-        // block with its 13 wrapped neighbour indices.
-        let refs = &self.reference;
-        let largest_sq = (0..n)
-            .into_par_iter()
-            .map(|x| {
-                let mut largest: f64 = 0.0;
-                for y in 0..n {
-                    let row = (x * n + y) * n;
-                    for d in FORWARD_NEIGHBOURS {
-                        let other = (wrap(x as isize + d[0]) * n + wrap(y as isize + d[1])) * n;
-                        // Empty blocks hold NaN, which max passes over.
-                        let (a, o) = (&refs[row..row + n], &refs[other..other + n]);
-                        let sq = |p: &Vec3, q: &Vec3| (p - q).norm_squared();
-                        // Block z against block z + d[2]: the row's interior
-                        // without wrapping, then the end that wraps.
-                        largest = match d[2] {
-                            0 => a.iter().zip(o).fold(largest, |m, (p, q)| m.max(sq(p, q))),
-                            1 => a[..n - 1]
-                                .iter()
-                                .zip(&o[1..])
-                                .fold(largest.max(sq(&a[n - 1], &o[0])), |m, (p, q)| {
-                                    m.max(sq(p, q))
-                                }),
-                            _ => a[1..]
-                                .iter()
-                                .zip(&o[..n - 1])
-                                .fold(largest.max(sq(&a[0], &o[n - 1])), |m, (p, q)| {
-                                    m.max(sq(p, q))
-                                }),
-                        };
-                    }
-                }
-                largest
-            })
-            .reduce(|| 0.0, f64::max);
-        largest_sq.sqrt()
-    }
-
-    /// The reference end offset of slot `k`'s block.
-    fn of(&self, grid: &CellGrid, k: usize) -> Vec3 {
-        self.reference[self.of_cell[grid.cell_of(k)] as usize]
     }
 }
 
 /// A bound on the largest distance of `path` from the reference motion that
-/// reaches offset `d` at the end of a step of length `dt`, linearly from the
-/// start: the chord and the reference are both linear in time, so their
+/// reaches offset `d` at the end of a step of length `dt`, linearly from
+/// the start of the step: the chord and the reference are both linear in time, so their
 /// difference is largest at an end, and the curve is within its bow of the
 /// chord.
 fn relative_extent(path: &Path, d: Vec3, dt: f64) -> f64 {
@@ -429,6 +294,7 @@ impl PairSearch {
             .enumerate()
             .all(|(k, &i)| i as usize == k));
         self.reaches.fill(pos, diameter, &self.extent, bx.edge);
+        self.chunk_candidates.resize_with(CHUNKS, Vec::new);
         let reaches = &self.reaches;
         // Slots a and b, b's position seen from a's cell: r from a to b. The
         // secants widened by the bows rule out almost every pair; the rest
@@ -510,48 +376,78 @@ impl PairSearch {
     /// distance of its path from its start-of-step position, m (the step's
     /// paths give it; `relative_extents` replaces them).
     pub fn extents_mut(&mut self) -> &mut Vec<f64> {
-        self.relative = false;
-        self.spread = 0.0;
+        self.relative = None;
         &mut self.extent
     }
 
-    /// Measures each particle's extent from its block's reference motion in
-    /// `grid` (storage in its cell order), for the paths at the start of the
-    /// step.
-    pub fn relative_extents(&mut self, paths: &[Path], grid: &CellGrid, dt: f64) {
-        self.blocks.map(grid);
-        self.blocks.measure(paths, grid);
-        self.spread = self.blocks.spread();
-        self.relative = true;
-        let (blocks, half) = (&self.blocks, 0.5 * self.spread);
-        self.extent
+    /// Measures each particle's extent from its reference motion in `flow`
+    /// over a step of `dt`, for the paths at the start of the step; false
+    /// (extents untouched) where the flow's gradient parts references a
+    /// step's worth or more (lambda >= 1).
+    pub fn relative_extents(
+        &mut self,
+        paths: &[Path],
+        diameter: &[f64],
+        flow: &SharedFlow,
+        dt: f64,
+    ) -> bool {
+        let lambda = flow.gradient_bound * dt;
+        if lambda.is_nan() || lambda >= 1.0 {
+            return false;
+        }
+        let n = paths.len();
+        self.reference.resize(n, Vec3::zeros());
+        self.reference
             .par_chunks_mut(PASS_CHUNK)
             .enumerate()
-            .for_each(|(c, e)| {
-                for (i, e) in e.iter_mut().enumerate() {
-                    let k = c * PASS_CHUNK + i;
-                    *e = relative_extent(&paths[k], blocks.of(grid, k), dt) + half;
+            .for_each(|(c, r)| {
+                for (i, r) in r.iter_mut().enumerate() {
+                    *r = flow.at(c * PASS_CHUNK + i) * dt;
                 }
             });
+        // The offset common to all: the mean of the end offsets' departures
+        // from the flow (settling or the frame's acceleration, alike for one
+        // size), summed by fixed chunks in order, so the same for any
+        // thread count.
+        let sums: Vec<Vec3> = paths
+            .par_chunks(PASS_CHUNK)
+            .zip(self.reference.par_chunks(PASS_CHUNK))
+            .map(|(p, r)| p.iter().zip(r).map(|(p, r)| p.off0 + p.disp - r).sum())
+            .collect();
+        let common = sums.iter().sum::<Vec3>() / n.max(1) as f64;
+        let scale = 1.0 / (1.0 - lambda);
+        self.extent
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(self.reference.par_chunks_mut(PASS_CHUNK))
+            .enumerate()
+            .for_each(|(c, (e, r))| {
+                for (i, (e, r)) in e.iter_mut().zip(r).enumerate() {
+                    let k = c * PASS_CHUNK + i;
+                    *r += common;
+                    *e = (relative_extent(&paths[k], *r, dt) + 0.5 * lambda * diameter[k]) * scale;
+                }
+            });
+        self.relative = Some(lambda);
+        true
     }
 
     /// Puts back absolute extents (distance from the start-of-step position).
     pub fn absolute_extents(&mut self, paths: &[Path]) {
-        self.relative = false;
-        self.spread = 0.0;
+        self.relative = None;
         self.extent
             .par_iter_mut()
             .zip(paths.par_iter())
             .for_each(|(e, p)| *e = p.extent());
     }
 
-    /// Particle `k` (slot `k` of `grid`) has a new path (and possibly a new
-    /// diameter `d`).
-    pub fn path_changed(&mut self, k: usize, path: &Path, d: f64, grid: &CellGrid, dt: f64) {
-        self.extent[k] = if self.relative {
-            relative_extent(path, self.blocks.of(grid, k), dt) + 0.5 * self.spread
-        } else {
-            path.extent()
+    /// Particle `k` (slot `k`) has a new path (and possibly a new diameter
+    /// `d`); its start position, so its reference, is unchanged.
+    pub fn path_changed(&mut self, k: usize, path: &Path, d: f64, dt: f64) {
+        self.extent[k] = match self.relative {
+            Some(lambda) => {
+                (relative_extent(path, self.reference[k], dt) + 0.5 * lambda * d) / (1.0 - lambda)
+            }
+            None => path.extent(),
         };
         self.reaches.near[k][3] = reach(d, self.extent[k], self.reaches.margin);
         self.ext_max = self.ext_max.max(self.extent[k]);
@@ -578,18 +474,14 @@ impl PairSearch {
         let ma = motion.mover(a, &paths[a]);
         let ext_a = self.extent[a];
         let reach = ext_a + self.ext_max + 0.5 * (diameter[a] + self.d_max);
-        // References L cells apart differ by up to L spreads, the reaches
-        // hold one: L layers cover a pair when reach + (L - 1) spread <= L h.
-        let (h, spread) = (grid.cell_edge(), self.spread);
-        let layers = ((reach - spread) / (h - spread)).ceil().max(1.0) as usize;
-        let extra = ((layers - 1) as f64 * spread * (1.0 + 1e-5)) as f32;
+        let layers = (reach / grid.cell_edge()).ceil().max(1.0) as usize;
         let reaches = &self.reaches;
         let edge = bx.edge as f32;
         // Storage is in the grid's cell order (the step sorts it before the
         // pair search), so an entry of the cell list is a storage slot.
         grid.for_each_entry_near(grid.coords_of(a), layers, |j| {
             // Each path stays within its extent of its start-of-step position.
-            if !reaches.near_pair(a, j, edge, extra) || j == a || !alive[j] {
+            if !reaches.near_pair(a, j, edge) || j == a || !alive[j] {
                 return;
             }
             let home = bx.min_image(&pos[a], &pos[j]);
@@ -608,37 +500,92 @@ mod tests {
     use rand::Rng;
 
     #[test]
-    fn block_spread_is_the_largest_neighbour_difference() {
-        // Against every pair of periodic neighbours (26 a block) by brute
-        // force, with some blocks empty, for 1 to 5 blocks an edge.
-        let mut rng = crate::rng::stream(4, crate::rng::Purpose::Placement, 0, 0);
-        for n in 1..=5usize {
-            let mut blocks = Blocks {
-                n,
-                ..Blocks::default()
-            };
-            for _ in 0..n * n * n {
-                let empty = rng.gen::<f64>() < 0.3;
-                blocks.reference.push(if empty {
-                    Vec3::repeat(f64::NAN)
-                } else {
-                    Vec3::new(rng.gen(), rng.gen(), rng.gen())
-                });
-            }
-            let mut largest: f64 = 0.0;
-            let at = |c: [usize; 3]| (c[0] * n + c[1]) * n + c[2];
-            for b in 0..n * n * n {
-                let c = [b / (n * n), (b / n) % n, b % n];
-                for d in 0..27 {
-                    let o = [d / 9, (d / 3) % 3, d % 3].map(|k| k + n - 1);
-                    let o = at([0, 1, 2].map(|k| (c[k] + o[k]) % n));
-                    let occupied = |k: usize| !blocks.reference[k].x.is_nan();
-                    if occupied(b) && occupied(o) {
-                        largest = largest.max((blocks.reference[b] - blocks.reference[o]).norm());
-                    }
+    fn relative_reaches_pass_every_pair_that_touches() {
+        // Pairs in the correlated baseline field at a step where the gradient
+        // bound parts references by lambda = 0.5 of their separation (dt =
+        // 2.4e-3 s; 0.2 at dt = 1e-3 s): every pair whose exact paths come
+        // within contact (sampled at 400 times) lies within the sum of its
+        // relative reaches. Tracers (no slip, no frame force: only the flow's
+        // gradient brings them together, and only lambda covers it), then
+        // particles of two sizes with slip and the baseline's frame
+        // acceleration (rms 2.5 m/s^2).
+        use crate::fluid::correlated::{CorrelatedField, FieldSpec};
+        let spec = FieldSpec {
+            edge_m: 1e-3,
+            gradient_variance: 0.031268 / 1.50607e-5,
+            kolmogorov_time_s: 0.0219,
+            time_coefficient: 2.0,
+            scale: 1.0,
+        };
+        let at = CorrelatedField::draw(&spec, 11).at(0.0);
+        let dt = 0.5 / at.gradient_bound();
+        let accel = Vec3::new(2.0, -1.0, 3.0);
+        let mut rng = crate::rng::stream(8, crate::rng::Purpose::Placement, 0, 0);
+        for tracers in [true, false] {
+            let (mut pos, mut diameter, mut paths, mut vel, mut us, mut tau) =
+                (vec![], vec![], vec![], vec![], vec![], vec![]);
+            let pairs = 20000;
+            for _ in 0..pairs {
+                let a = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * spec.edge_m;
+                let mut unit = || Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0));
+                let r = unit().normalize() * if tracers { 8e-6 } else { 4e-5 } * unit().x.abs();
+                for x in [a, a + r] {
+                    let (d, t) = match (tracers, unit().x > 0.0) {
+                        (true, _) => (5e-6, f64::INFINITY),
+                        (false, true) => (5e-6, 1.8e-4),
+                        (false, false) => (10e-6, 7e-4),
+                    };
+                    let u = at.velocity(&x);
+                    let (seen, v) = if tracers {
+                        (u, u)
+                    } else {
+                        (u - accel * t, u - accel * t + unit() * 2e-3)
+                    };
+                    pos.push(x);
+                    diameter.push(d);
+                    paths.push(Path::start(0.0, Vec3::zeros(), v, seen, t, dt));
+                    vel.push(v);
+                    us.push(seen);
+                    tau.push(t);
                 }
             }
-            assert_eq!(blocks.spread(), largest, "{n} blocks an edge");
+            let flow = SharedFlow {
+                gradient_bound: at.gradient_bound(),
+                seen: &us,
+                tau: &tau,
+                frame_acceleration: if tracers { Vec3::zeros() } else { accel },
+            };
+            let mut search = PairSearch {
+                extent: paths.iter().map(|p| p.extent()).collect(),
+                ..PairSearch::default()
+            };
+            let absolute = search.needed_reach(&diameter);
+            assert!(search.relative_extents(&paths, &diameter, &flow, dt));
+            let relative = search.needed_reach(&diameter);
+            assert!(relative < absolute, "{relative} against {absolute}");
+            let (mut touching, mut brought) = (0, 0);
+            for k in 0..pairs {
+                let (a, b) = (2 * k, 2 * k + 1);
+                let contact = 0.5 * (diameter[a] + diameter[b]);
+                let closest = (0..=400)
+                    .map(|s| {
+                        let t = dt * s as f64 / 400.0;
+                        let at = |i: usize| paths[i].offset_at(t, dt, vel[i], us[i], tau[i]).0;
+                        (pos[b] + at(b) - pos[a] - at(a)).norm()
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                let start = (pos[b] - pos[a]).norm();
+                if closest <= contact {
+                    touching += 1;
+                    brought += usize::from(start > contact);
+                    let reaches = contact + search.extent[a] + search.extent[b];
+                    assert!(start <= reaches, "tracers {tracers}, pair {k}");
+                }
+            }
+            assert!(
+                touching > 500 && brought > 50,
+                "{touching} pairs touch, {brought} from apart"
+            );
         }
     }
 
@@ -678,7 +625,7 @@ mod tests {
                 let [x, y, z, reach] = r.near[a];
                 let x = [x + s.x, y + s.y, z + s.z];
                 assert_eq!(r.hits(b, b + 1, x, reach), 1, "edge {edge}, pair {k}");
-                assert!(r.near_pair(a, b, edge as f32, 0.0), "edge {edge}, pair {k}");
+                assert!(r.near_pair(a, b, edge as f32), "edge {edge}, pair {k}");
             }
             // Lanes past `to` never count.
             assert_eq!(r.hits(0, 0, [0.0; 3], f32::MAX), 0);

@@ -378,6 +378,25 @@ impl FieldAt {
         a
     }
 
+    /// A bound on the velocity gradient's operator norm anywhere in the box,
+    /// 1/s: |u_f(x + r) - u_f(x)| <= bound |r| for every x and r. A mode
+    /// contributes (s cos - c sin) k^T, whose norm is |k| times the length of
+    /// s cos - c sin, at most the largest singular value of the 3 x 2 matrix
+    /// [c s]; the sum over modes bounds their sum (with 1e-12 of itself to
+    /// spare for rounding).
+    pub fn gradient_bound(&self) -> f64 {
+        let sum: f64 = (0..13)
+            .map(|k| {
+                let (c, s) = (self.c[k], self.s[k]);
+                let (p, q, r) = (c.norm_squared(), s.norm_squared(), c.dot(&s));
+                let largest = 0.5 * (p + q) + (0.25 * (p - q) * (p - q) + r * r).sqrt();
+                let n = self.n[k];
+                self.k0 * (length_sq(n) as f64).sqrt() * largest.sqrt()
+            })
+            .sum();
+        sum * (1.0 + 1e-12)
+    }
+
     /// Box mean of A_ij A_lm (exact: distinct wavevectors do not mix), 1/s^2.
     pub fn box_mean_gradient_product(&self, i: usize, j: usize, l: usize, m: usize) -> f64 {
         (0..13)
@@ -540,6 +559,17 @@ impl Correlated {
         self.accel.restore(s)?;
         self.accel_now = self.accel.current();
         Ok(())
+    }
+
+    /// The field's gradient bound this step (1/s) and the frame acceleration
+    /// in u_s = u_f - tau_p a_b (m/s^2; tracers follow u_f itself).
+    pub fn shared_flow(&self) -> (f64, Vec3) {
+        let a = if self.tracer {
+            Vec3::zeros()
+        } else {
+            self.accel_now
+        };
+        (self.now.gradient_bound(), a)
     }
 
     /// A merged particle simply sees the field where it is.
@@ -781,6 +811,32 @@ mod tests {
             let ratio = sum / (3 * realisations) as f64;
             assert!((ratio - 1.0).abs() < 0.01, "r = {r}: {ratio}");
         }
+    }
+
+    #[test]
+    fn gradient_bound_holds_and_is_not_loose() {
+        // The largest gradient norm found at 20,000 random points of each of
+        // 20 realisations is within the bound, and the bound within a small
+        // factor of it (the pair search's cells grow with it): at the
+        // baseline the bound is 190-220 /s, the largest found 58-77 /s, the
+        // rms (eps/nu)^1/2 46 /s.
+        let mut rng = stream(5, Purpose::Placement, 0, 0);
+        let (mut worst, mut loosest): (f64, f64) = (0.0, 0.0);
+        for seed in 0..20 {
+            let (spec, f) = baseline(seed);
+            let at = f.at(0.01 * seed as f64);
+            let bound = at.gradient_bound();
+            let mut largest: f64 = 0.0;
+            for _ in 0..20000 {
+                let x = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * spec.edge_m;
+                let norm = at.gradient(&x).singular_values().max();
+                largest = largest.max(norm);
+            }
+            worst = worst.max(largest / bound);
+            loosest = loosest.max(bound / largest);
+        }
+        assert!(worst <= 1.0, "{worst}");
+        assert!(loosest < 4.0, "{loosest}");
     }
 
     #[test]

@@ -185,12 +185,18 @@ impl FluidModel {
         }
     }
 
-    /// Whether near neighbours move alike (one field, or gas at rest with
-    /// the same settling), so that the pair search's extents relative to
-    /// the local motion can be smaller than the absolute ones; under
-    /// independent velocities (`langevin`, `ballistic`) they cannot.
-    pub fn neighbours_move_alike(&self) -> bool {
-        matches!(self, FluidModel::Correlated(_) | FluidModel::Still(_))
+    /// Where near neighbours move alike (one smooth field, or gas at rest
+    /// with the same settling), the flow's gradient bound this step (1/s)
+    /// and the frame acceleration in u_s = u - tau_p a (m/s^2), so that the
+    /// pair search can measure extents from the flow's motion, smaller than
+    /// the absolute ones. None under independent velocities (`langevin`,
+    /// `ballistic`), and under `dns`, whose boxes hold particles far apart.
+    pub fn shared_flow(&self) -> Option<(f64, Vec3)> {
+        match self {
+            FluidModel::Correlated(c) => Some(c.shared_flow()),
+            FluidModel::Still(_) => Some((0.0, Vec3::zeros())),
+            _ => None,
+        }
     }
 
     /// Per-component std of independent particle velocities, m/s: what
