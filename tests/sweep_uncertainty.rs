@@ -5,7 +5,7 @@
 
 mod common;
 use common::{quiet_sweep as control, read_csv, sweep_tables, write_sweep};
-use sootpath::physics::uncertainty::{poisson_ci95, wilson_ci95};
+use sootpath::physics::uncertainty::{poisson_ci95, widened_ci95, wilson_ci95};
 use sootpath::study::sweep::{self, pool_rate, pool_ratio, Sweep};
 use std::path::Path;
 
@@ -32,6 +32,20 @@ fn pooling_by_hand() {
         (lo - 0.733_964_75).abs() < 1e-6 && (hi - 4.353_158_01).abs() < 1e-6,
         "{lo} {hi}"
     );
+    // Runs that scatter far more than counting noise (80-140 about 100: Pearson's
+    // phi = 4200 / 100 / 6 = 7, beyond chi-square's 12.59 / 6 at 5 %): the
+    // Poisson interval of the total is widened by 7^1/2 t_6 / z = 3.303 a side.
+    let counts = [80, 120, 90, 110, 100, 60, 140];
+    let (v, [lo, hi]) = pool_rate(&counts, &[1.0; 7]).unwrap();
+    let [plo, phi] = poisson_ci95(700).map(|x| x / 7.0);
+    let f = 7f64.sqrt() * 2.447 / 1.959_963_984_540_054;
+    assert_eq!(v, 100.0);
+    assert!(
+        (lo - (100.0 - f * (100.0 - plo))).abs() < 1e-9
+            && (hi - (100.0 + f * (phi - 100.0))).abs() < 1e-9,
+        "{lo} {hi}"
+    );
+    assert!(lo < 80.0 && hi > 120.0, "{lo} {hi}");
     // No runs: nothing to pool.
     assert_eq!(pool_rate(&[], &[]), None);
     // f_a/f_c: 0 + 1 + 1 agglomerations of 0 + 1 + 2 collisions: 2/3, Wilson
@@ -88,17 +102,32 @@ x = "particles.count"
         assert_eq!(st["runs_ok"], "4");
         assert_eq!(st["collisions_n"], "4");
         assert_eq!(st["f_c_per_m3_s_n"], "4");
-        assert!(close(num(st, "collisions_pooled"), total as f64 / 4.0));
+        let mean = total as f64 / 4.0;
+        assert!(close(num(st, "collisions_pooled"), mean));
+        // The exact Poisson interval of the total, widened where the four
+        // runs scatter more than Poisson counts (Pearson's dispersion).
+        let phi = coll
+            .iter()
+            .map(|&c| (c as f64 - mean).powi(2) / mean)
+            .sum::<f64>()
+            / 3.0;
+        if total > 0 {
+            assert!(close(num(st, "collisions_dispersion"), phi));
+            assert!(close(num(st, "f_c_per_m3_s_dispersion"), phi));
+        } else {
+            assert_eq!(st["collisions_dispersion"], "");
+        }
         let [lo, hi] = poisson_ci95(total);
-        assert!(close(num(st, "collisions_pooled_ci95_low"), lo / 4.0));
-        assert!(close(num(st, "collisions_pooled_ci95_high"), hi / 4.0));
+        let [lo, hi] = widened_ci95(mean, [lo / 4.0, hi / 4.0], (total > 0).then_some(phi), 4);
+        assert!(close(num(st, "collisions_pooled_ci95_low"), lo));
+        assert!(close(num(st, "collisions_pooled_ci95_high"), hi));
         let exposure: f64 = runs
             .iter()
             .map(|r| num(r, "domain_edge_m").powi(3) * num(r, "end_time_s"))
             .sum();
         assert!(close(
             num(st, "f_c_per_m3_s_pooled_ci95_high"),
-            hi / exposure
+            hi * 4.0 / exposure
         ));
         let (_, sd) = sweep::mean_std(&coll.iter().map(|&c| c as f64).collect::<Vec<_>>());
         assert!(close(num(st, "collisions_stderr"), sd / 2.0));

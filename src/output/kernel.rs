@@ -12,7 +12,7 @@ use crate::collision::shell_pairs::{ShellPairs, ShellSpec, Tag};
 use crate::input::config::{Case, Detection, KernelSpec};
 use crate::periodic::Vec3;
 use crate::physics::kinetic::{mean_relative_speed, saffman_turner_constant};
-use crate::physics::uncertainty::poisson_ci95;
+use crate::physics::uncertainty::{poisson_ci95, t95};
 use crate::run::RunResult;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -290,20 +290,6 @@ impl KernelSampler {
             }
         }
         out
-    }
-}
-
-/// The two-sided 95 % quantile of Student's t with `dof` degrees of freedom.
-pub fn t95(dof: usize) -> f64 {
-    const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
-        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
-        2.052, 2.048, 2.045, 2.042,
-    ];
-    match dof {
-        0 => f64::NAN,
-        d if d <= 30 => T[d - 1],
-        _ => 1.96,
     }
 }
 
@@ -687,14 +673,5 @@ mod tests {
         assert_eq!(got, want);
         assert_eq!(got.iter().sum::<f64>(), 60.0 * 59.0 / 2.0);
         assert_eq!(s.counts, vec![37, 23]);
-    }
-
-    #[test]
-    fn t_quantiles_fall_to_the_normal_one() {
-        assert_eq!(t95(19), 2.093);
-        assert!(t95(0).is_nan());
-        for d in 1..40 {
-            assert!(t95(d) >= t95(d + 1) && t95(d) >= 1.96);
-        }
     }
 }

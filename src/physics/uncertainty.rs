@@ -1,6 +1,7 @@
 //! Confidence intervals for what a run counts (docs/model.md section 7):
-//! the exact (Garwood) Poisson interval of a count, and the Wilson interval
-//! of a proportion such as f_a/f_c. Pure functions.
+//! the exact (Garwood) Poisson interval of a count, the Wilson interval of a
+//! proportion such as f_a/f_c, and the test and widening for counts of
+//! several runs that scatter more than Poisson counts do. Pure functions.
 
 /// Two-sided 95 %: the standard normal quantile 0.975.
 pub const Z95: f64 = 1.959_963_984_540_054;
@@ -34,6 +35,71 @@ pub fn wilson_ci95(k: u64, n: u64) -> Option<[f64; 2]> {
     let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
     let half = Z95 / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
     Some([(centre - half).max(0.0), (centre + half).min(1.0)])
+}
+
+/// The two-sided 95 % quantile of Student's t with `dof` degrees of freedom.
+pub fn t95(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match dof {
+        0 => f64::NAN,
+        d if d <= 30 => T[d - 1],
+        _ => 1.96,
+    }
+}
+
+/// Pearson's dispersion of the counts of several runs about their pooled
+/// rate: sum (c - rate E)^2 / (rate E) / (n - 1), E each run's exposure and
+/// rate the total count over the total exposure. Its expectation is 1 for
+/// Poisson counts; runs whose true rates differ (the field realisations of
+/// `correlated`) give more. None for fewer than two runs or no count.
+pub fn dispersion(counts: &[u64], exposures: &[f64]) -> Option<f64> {
+    let n = counts.len();
+    let total: u64 = counts.iter().sum();
+    let exposure: f64 = exposures.iter().sum();
+    if n < 2 || total == 0 || exposure.is_nan() || exposure <= 0.0 {
+        return None;
+    }
+    let rate = total as f64 / exposure;
+    let chi2: f64 = counts
+        .iter()
+        .zip(exposures)
+        .map(|(&c, &e)| (c as f64 - rate * e).powi(2) / (rate * e))
+        .sum();
+    Some(chi2 / (n - 1) as f64)
+}
+
+/// Whether a dispersion `phi` of `n` runs rejects Poisson counts at 5 %:
+/// (n - 1) phi above the 0.95 quantile of chi-square with n - 1 degrees of
+/// freedom.
+pub fn overdispersed(phi: f64, n: usize) -> bool {
+    if n < 2 || !phi.is_finite() {
+        return false;
+    }
+    let dof = (n - 1) as f64;
+    // P(chi2_dof <= x) = P(dof/2, x/2), the regularized lower incomplete gamma.
+    gamma_p(0.5 * dof, 0.5 * dof * phi) > 0.95
+}
+
+/// The 95 % interval of a rate pooled over `n` runs with dispersion `phi`,
+/// from the exact Poisson one of the total, [lo, hi] about `rate`: kept where
+/// the runs are consistent with Poisson counts, else (quasi-Poisson) each
+/// side scaled by phi^1/2 t_{n-1} / z, the scatter the runs show with
+/// Student's t for a spread estimated from n runs (low end at least 0).
+pub fn widened_ci95(rate: f64, ci: [f64; 2], phi: Option<f64>, n: usize) -> [f64; 2] {
+    match phi {
+        Some(phi) if overdispersed(phi, n) => {
+            let f = phi.sqrt() * t95(n - 1) / Z95;
+            [
+                (rate - f * (rate - ci[0])).max(0.0),
+                rate + f * (ci[1] - rate),
+            ]
+        }
+        _ => ci,
+    }
 }
 
 /// A run or sweep point with fewer collisions than this is warned about: its
@@ -280,5 +346,44 @@ mod tests {
             (l - 0.403_831).abs() < 1e-5 && (h - 0.596_169).abs() < 1e-5,
             "{l} {h}"
         );
+    }
+
+    #[test]
+    fn dispersion_tells_poisson_runs_from_scattered_ones() {
+        // Equal counts: no scatter at all; Poisson-like counts are kept; the
+        // 0.9 s correlated baseline's six seeds (8556-10111 collisions,
+        // validation/time-to-answer) reject Poisson far beyond 5 %.
+        assert_eq!(dispersion(&[100, 100], &[1.0, 1.0]), Some(0.0));
+        assert_eq!(dispersion(&[5], &[1.0]), None);
+        assert_eq!(dispersion(&[0, 0], &[1.0, 1.0]), None);
+        // Exposures count: 10 in 1 and 20 in 2 are the same rate.
+        assert_eq!(dispersion(&[10, 20], &[1.0, 2.0]), Some(0.0));
+        let phi = dispersion(&[90, 110, 95, 105], &[1.0; 4]).unwrap();
+        assert!((phi - 250.0 / 300.0).abs() < 1e-12, "{phi}");
+        assert!(!overdispersed(phi, 4));
+        let seeds = [9771, 8556, 9420, 10111, 9335, 8850];
+        let phi = dispersion(&seeds, &[1.0; 6]).unwrap();
+        assert!(phi > 25.0 && overdispersed(phi, 6), "{phi}");
+        // The chi-square quantiles (SciPy chi2.ppf(0.95, dof) / dof): 3.841
+        // for 1 degree of freedom, 1.8307 for 10.
+        assert!(overdispersed(3.85, 2) && !overdispersed(3.83, 2));
+        assert!(overdispersed(1.832, 11) && !overdispersed(1.829, 11));
+        // Widening: Poisson kept; scattered runs widened by phi^1/2 t / z.
+        let ci = [90.0, 110.0];
+        assert_eq!(widened_ci95(100.0, ci, Some(1.0), 5), ci);
+        assert_eq!(widened_ci95(100.0, ci, None, 1), ci);
+        let [lo, hi] = widened_ci95(100.0, ci, Some(9.0), 5);
+        let f = 3.0 * 2.776 / Z95;
+        assert!((lo - (100.0 - 10.0 * f)).abs() < 1e-9 && (hi - (100.0 + 10.0 * f)).abs() < 1e-9);
+        assert_eq!(widened_ci95(100.0, ci, Some(400.0), 2)[0], 0.0);
+    }
+
+    #[test]
+    fn t_quantiles_fall_to_the_normal_one() {
+        assert_eq!(t95(19), 2.093);
+        assert!(t95(0).is_nan());
+        for d in 1..40 {
+            assert!(t95(d) >= t95(d + 1) && t95(d) >= 1.96);
+        }
     }
 }

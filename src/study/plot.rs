@@ -1222,7 +1222,7 @@ fn caption(fig: &Figure, what: &str, points: &[&PointStats], bars: Bars) -> Vec<
             "{what}: mean over {reps} per point (seeds base_seed + r); error bars (capped): ±1 sample standard deviation (n − 1) over the replicates."
         ),
         Bars::Pooled => format!(
-            "{what}: pooled over {reps} per point (seeds base_seed + r: total count over total box volume × time); error bars (capped): 95 % interval, exact Poisson of the total count (f_a/f_c: Wilson of summed agglomerations over summed collisions)."
+            "{what}: pooled over {reps} per point (seeds base_seed + r: total count over total box volume × time); error bars (capped): 95 % interval, exact Poisson of the total count, widened where the runs scatter more than Poisson counts (f_a/f_c: Wilson of summed agglomerations over summed collisions)."
         ),
     });
     let few = points.iter().filter(|p| p.warning.is_some()).count();

@@ -20,7 +20,8 @@
 
 use crate::input::config::Case;
 use crate::physics::uncertainty::{
-    count_for_relative_ci, few_collisions_warning, poisson_ci95, relative_half_width, wilson_ci95,
+    count_for_relative_ci, dispersion, few_collisions_warning, overdispersed, poisson_ci95,
+    widened_ci95, wilson_ci95,
 };
 use crate::run::{run, RunControl};
 use serde::Deserialize;
@@ -1315,7 +1316,9 @@ pub type Pooled = (f64, [f64; 2]);
 
 /// Counts over exposures (one per run: 1 for a count per run, volume times
 /// time for a frequency) pooled: the total count over the total exposure,
-/// with the exact Poisson interval of the total scaled the same way. Runs
+/// with the exact Poisson interval of the total scaled the same way, widened
+/// where the runs scatter more than Poisson counts would (a chi-square test
+/// of their dispersion at 5 %; then quasi-Poisson, [`widened_ci95`]). Runs
 /// without events count in full. None without runs.
 pub fn pool_rate(counts: &[u64], exposures: &[f64]) -> Option<Pooled> {
     let exposure: f64 = exposures.iter().sum();
@@ -1324,7 +1327,25 @@ pub fn pool_rate(counts: &[u64], exposures: &[f64]) -> Option<Pooled> {
     }
     let total: u64 = counts.iter().sum();
     let [lo, hi] = poisson_ci95(total);
-    Some((total as f64 / exposure, [lo / exposure, hi / exposure]))
+    let rate = total as f64 / exposure;
+    let ci = [lo / exposure, hi / exposure];
+    let phi = dispersion(counts, exposures);
+    Some((rate, widened_ci95(rate, ci, phi, counts.len())))
+}
+
+/// The exposures of `runs` for a frequency per box volume and simulated
+/// time, m^3 s (1 each where a run does not say: counts per run).
+fn volume_time(runs: &[&Row]) -> Vec<f64> {
+    runs.iter()
+        .map(|r| {
+            let e = r.metric("domain_edge_m").powi(3) * r.metric("end_time_s");
+            if e.is_finite() && e > 0.0 {
+                e
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }
 
 /// A proportion pooled over runs: the summed successes over the summed
@@ -1369,10 +1390,12 @@ pub fn collect(sweep: &Sweep, out: &Path) -> Result<Vec<Row>, String> {
 
 /// Which cases an adaptive sweep asks for, given `rows` (one per case, in
 /// case order): of each point, its first `replicates`; then, while its
-/// finished runs' pooled f_c interval is wider than `target_relative_ci`
-/// and it has fewer than `max_replicates`, as many more as the collisions so
-/// far say reach the target (at least one; twice as many without any
-/// collision), in replicate order (seeds base_seed + r). Only finished runs
+/// finished runs' pooled f_c interval ([`pool_rate`], widened where the
+/// runs scatter more than Poisson counts) is wider than `target_relative_ci`,
+/// or it has only one run, and it has fewer than `max_replicates`, as many
+/// more as the collisions so far say reach the target (times the dispersion
+/// where they scatter; at least one; twice as many without any collision),
+/// in replicate order (seeds base_seed + r). Only finished runs
 /// decide, and a run's results do not depend on threads, so the same runs
 /// are asked for whatever the thread count or the order they finish in.
 pub fn needed_cases(sweep: &Sweep, rows: &[Row]) -> Vec<bool> {
@@ -1398,18 +1421,29 @@ pub fn needed_cases(sweep: &Sweep, rows: &[Row]) -> Vec<bool> {
             if n >= max.min(cases.len()) || first.iter().any(|&c| rows[c].status != Status::Ok) {
                 break;
             }
-            let total: u64 = first
+            let runs: Vec<&Row> = first.iter().map(|&c| &rows[c]).collect();
+            let counts: Vec<u64> = runs
                 .iter()
-                .map(|&c| rows[c].metric("collisions"))
+                .map(|r| r.metric("collisions"))
                 .filter(|v| v.is_finite())
-                .sum::<f64>() as u64;
-            if relative_half_width(total) <= target {
+                .map(|v| v as u64)
+                .collect();
+            let total: u64 = counts.iter().sum();
+            // The spread between seeds shows only with two runs or more: a
+            // point is done with at least two, its f_c interval widened where
+            // they scatter more than counting noise (field realisations).
+            let phi = dispersion(&counts, &volume_time(&runs)).filter(|&p| overdispersed(p, n));
+            let reached = pool_rate(&counts, &volume_time(&runs))
+                .map_or(f64::INFINITY, |(v, [lo, hi])| (hi - lo) / (2.0 * v));
+            if n >= 2 && reached <= target {
                 break;
             }
+            // As many runs as the collisions so far say reach the target,
+            // phi times that where they scatter (and t's penalty shrinks).
             let more = if total == 0 {
                 2 * n
             } else {
-                (want as f64 * n as f64 / total as f64).ceil() as usize
+                (want as f64 * phi.unwrap_or(1.0) * n as f64 / total as f64).ceil() as usize
             };
             n = more.clamp(n + 1, max.min(cases.len()));
         }
@@ -1493,6 +1527,10 @@ pub struct MetricStats {
     /// counts and frequencies (see [`pooling`]); None for other numbers, and
     /// where undefined.
     pub pooled: Option<Pooled>,
+    /// Pearson's dispersion of the counts about the pooled rate (1 for
+    /// Poisson counts; [`dispersion`]), for counts and frequencies of two
+    /// runs or more.
+    pub dispersion: Option<f64>,
 }
 
 /// A parameter point's statistics over its finished replicates.
@@ -1560,42 +1598,47 @@ pub fn metric_stats(runs: &[&Row]) -> Vec<MetricStats> {
                 .filter(|x| x.is_finite())
                 .collect();
             let (mean, std) = mean_std(&v);
-            let pooled = match pooling(METRICS[m].0) {
+            let rate =
+                |c: &str, e: Vec<f64>| counts(c).map(|c| (pool_rate(&c, &e), dispersion(&c, &e)));
+            let (pooled, dispersion) = match pooling(METRICS[m].0) {
                 None => None,
-                Some(Pool::Count) => {
-                    counts(METRICS[m].0).and_then(|c| pool_rate(&c, &vec![1.0; c.len()]))
-                }
-                Some(Pool::PerVolumeTime(c)) => {
-                    counts(c).and_then(|c| pool_rate(&c, &exposure(&volumes)))
-                }
-                Some(Pool::PerParticleTime(c)) => {
-                    counts(c).and_then(|c| pool_rate(&c, &exposure(&particles)))
-                }
+                Some(Pool::Count) => rate(METRICS[m].0, vec![1.0; runs.len()]),
+                Some(Pool::PerVolumeTime(c)) => rate(c, exposure(&volumes)),
+                Some(Pool::PerParticleTime(c)) => rate(c, exposure(&particles)),
                 Some(Pool::Ratio(k, n)) => match (counts(k), counts(n)) {
-                    (Some(k), Some(n)) => pool_ratio(&k, &n),
+                    (Some(k), Some(n)) => Some((pool_ratio(&k, &n), None)),
                     _ => None,
                 },
-            };
+            }
+            .unwrap_or((None, None));
             MetricStats {
                 mean,
                 std,
                 stderr: std / (v.len() as f64).sqrt(),
                 n: v.len(),
                 pooled,
+                dispersion,
             }
         })
         .collect()
 }
 
 /// For an adaptive sweep's point that has all its `max_replicates` runs
-/// and still not the precision asked for: how far it got.
-fn short_of_target(sweep: &Sweep, collisions: u64, runs: usize) -> Option<String> {
+/// and still not the precision asked for: how far it got (`f_c`, its pooled
+/// value and interval).
+fn short_of_target(
+    sweep: &Sweep,
+    f_c: Option<Pooled>,
+    collisions: u64,
+    runs: usize,
+) -> Option<String> {
     let (target, max) = (sweep.spec.target_relative_ci?, sweep.spec.max_replicates?);
-    let reached = relative_half_width(collisions);
+    let reached = f_c.map_or(f64::INFINITY, |(v, [lo, hi])| (hi - lo) / (2.0 * v));
     (runs >= max as usize && reached > target).then(|| {
         format!(
             "max_replicates = {max} reached with f_c known to +-{:.1} % (95 %), not the +-{:.1} % of \
-             target_relative_ci ({collisions} collisions of the {} needed)",
+             target_relative_ci ({collisions} collisions; {} would do for Poisson counts, more where \
+             the runs scatter: see f_c_per_m3_s_dispersion)",
             100.0 * reached,
             100.0 * target,
             count_for_relative_ci(target)
@@ -1628,6 +1671,7 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
                 .map(|r| r.metric("collisions"))
                 .filter(|c| c.is_finite())
                 .sum::<f64>() as u64;
+            let metrics = metric_stats(&ok);
             PointStats {
                 first_case: g[0].case,
                 ok: ok.len(),
@@ -1641,12 +1685,21 @@ pub fn point_stats(sweep: &Sweep, rows: &[Row]) -> Vec<PointStats> {
                     .filter(|r| matches!(r.status, Status::Pending | Status::Changed(_)))
                     .count(),
                 laminar: ok.iter().any(|r| r.laminar),
-                metrics: metric_stats(&ok),
-                collisions_total,
                 warning: few_collisions_warning(collisions_total, ok.len())
                     .into_iter()
-                    .chain(short_of_target(sweep, collisions_total, ok.len()))
+                    .chain(short_of_target(
+                        sweep,
+                        metrics[METRICS
+                            .iter()
+                            .position(|m| m.0 == "f_c_per_m3_s")
+                            .expect("f_c")]
+                        .pooled,
+                        collisions_total,
+                        ok.len(),
+                    ))
                     .reduce(|a, b| format!("{a}; {b}")),
+                metrics,
+                collisions_total,
                 point: p,
             }
         })
@@ -1713,10 +1766,23 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
         for part in ["mean", "std", "stderr", "n"] {
             header.push(format!("{}_{part}", m.0));
         }
-        if pooling(m.0).is_some() {
-            for part in ["pooled", "pooled_ci95_low", "pooled_ci95_high"] {
-                header.push(format!("{}_{part}", m.0));
+        match pooling(m.0) {
+            Some(Pool::Ratio(..)) => {
+                for part in ["pooled", "pooled_ci95_low", "pooled_ci95_high"] {
+                    header.push(format!("{}_{part}", m.0));
+                }
             }
+            Some(_) => {
+                for part in [
+                    "pooled",
+                    "pooled_ci95_low",
+                    "pooled_ci95_high",
+                    "dispersion",
+                ] {
+                    header.push(format!("{}_{part}", m.0));
+                }
+            }
+            None => {}
         }
     }
     header.push("warning".into());
@@ -1737,9 +1803,12 @@ pub fn write_tables(sweep: &Sweep, rows: &[Row], out: &Path) -> Result<(), Strin
                 num_cell(st.stderr),
                 st.n.to_string(),
             ]);
-            if pooling(m.0).is_some() {
+            if let Some(pool) = pooling(m.0) {
                 let (v, [lo, hi]) = st.pooled.unwrap_or((f64::NAN, [f64::NAN; 2]));
                 rec.extend([num_cell(v), num_cell(lo), num_cell(hi)]);
+                if !matches!(pool, Pool::Ratio(..)) {
+                    rec.push(num_cell(st.dispersion.unwrap_or(f64::NAN)));
+                }
             }
         }
         rec.push(p.warning.clone().unwrap_or_default());
