@@ -3,6 +3,7 @@
 //! complete, so a crash, a kill or Ctrl-C never leaves a half-written or
 //! half-replaced result directory.
 
+use crate::input::config::MotionModel;
 use crate::lineage::{Fate, Merge};
 use crate::output::csv_text::{decimal_multiple, Record, TextRow};
 use crate::physics::uncertainty::{poisson_ci95, wilson_ci95};
@@ -779,6 +780,24 @@ fn scaled_ci95(n: u64, per_event: f64) -> [f64; 2] {
 
 /// The forces of the run and how the initial sizes respond to them: every
 /// distinct initial diameter, or for a continuous population its 5th, 50th
+/// What `summary.json` says of its frequencies and their intervals. Under
+/// `correlated` the interval is that of one field realisation: seeds
+/// scatter by more (validation/time-to-answer).
+fn frequency_note(model: MotionModel) -> String {
+    let mut note = "per_m3_s: events per box volume per simulated time; per_particle_s: events per initial \
+                    particle per simulated time; _ci95: the 95 % interval [low, high], exact Poisson of the \
+                    count scaled as the frequency is (Wilson for f_a/f_c, null without collisions)"
+        .to_string();
+    if model == MotionModel::Correlated {
+        note.push_str(
+            "; under correlated the interval is this field realisation's: the seeds' realisations differ \
+             by more (at the baseline 4 % between seeds over 0.1 s, 6 % over 0.9 s), so pool seeds in a \
+             sweep, whose intervals widen for that scatter",
+        );
+    }
+    note
+}
+
 /// and 95th percentiles.
 fn forces_report(r: &RunResult) -> serde_json::Value {
     let gas = &r.resolved.settings.gas;
@@ -881,7 +900,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "f_a_per_particle_s_ci95": scaled_ci95(c.agglomerations, per_particle_time(1)),
             "f_fc_per_particle_s": per_particle_time(c.friction_collisions),
             "f_fc_per_particle_s_ci95": scaled_ci95(c.friction_collisions, per_particle_time(1)),
-            "note": "per_m3_s: events per box volume per simulated time; per_particle_s: events per initial particle per simulated time; _ci95: the 95 % interval [low, high], exact Poisson of the count scaled as the frequency is (Wilson for f_a/f_c, null without collisions)",
+            "note": frequency_note(r.case.motion.model),
         },
         "rates": crate::output::rates::summary_rates(r),
         "particles": {
