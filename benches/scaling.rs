@@ -8,10 +8,11 @@
 //!   and stepping cost per particle-step against the N = 1e5 figure;
 //! - the correlated model against langevin at N = 1e5;
 //! - the paper sweep with its replicates (only with `--sweep`: it takes minutes);
-//! - the time to a `correlated` f_c at the baseline's conditions known to
-//!   +-1 % (10,000 collisions; only with `--answer`): the baseline's number
-//!   density in a 1.7 mm box (the largest the field holds, 3 eta), dt =
-//!   1e-3 s (0.046 tau_eta), stopped at 10,000 collisions.
+//! - the time to a `correlated` f_c at the baseline's conditions from
+//!   10,000 collisions (a 1 % standard error; only with `--answer`): the
+//!   baseline's number density in its own 1 mm box and in a 1.7 mm box (the
+//!   largest the field holds, 3 eta), dt = 2e-3 s (0.091 tau_eta) and in the
+//!   1 mm box 1e-3 s, stopped at 10,000 collisions.
 //!
 //! Run with `cargo bench --bench scaling`; options after `--`: `--runs N`
 //! (runs per median, default 5), `--threads N`, `--big` (also N = 1e7, which
@@ -382,30 +383,33 @@ fn main() {
     if answer {
         time_to_answer(threads, runs.min(3), &out);
     } else {
-        println!("correlated f_c to +-1 %: not run (pass --answer)");
+        println!("correlated f_c from 10,000 collisions: not run (pass --answer)");
     }
     println!("load average at end: {}", load_average());
 }
 
-/// The route to a `correlated` f_c at the baseline's conditions with a
-/// +-1 % interval (10,000 collisions): the baseline's number density of
-/// 5e4 per mm^3 in a box of 1.7 mm (below 3 eta = 1.72 mm, the largest the
-/// field represents), dt = 1e-3 s (0.046 tau_eta, inside the dt-convergence
-/// table; 2e-3 s makes the relative motion, and so the cells, larger),
-/// stopped at the step that reaches 10,000 collisions. More
-/// particles in a larger box reach the count in less gas time than the
-/// 1 mm box would, so the population changes less on the way (4 % merged
-/// against 20 %).
+/// The route to a `correlated` f_c at the baseline's conditions from 10,000
+/// collisions (a 1 % standard error): the baseline's number density of 5e4
+/// per mm^3 in a box of 1.7 mm (below 3 eta = 1.72 mm, the largest the
+/// field represents) and in its own 1 mm box, stopped at the step that
+/// reaches 10,000 collisions. More particles in a larger box reach the
+/// count in less gas time than the 1 mm box would, so the population
+/// changes less on the way (4 % merged against 20 %).
 fn time_to_answer(threads: usize, runs: usize, out: &Path) {
-    answer_route(threads, runs, out, 1.7e-3);
-    answer_route(threads, runs, out, 1e-3);
+    answer_route(threads, runs, out, 1.7e-3, 2e-3);
+    answer_route(threads, runs, out, 1e-3, 2e-3);
+    answer_route(threads, runs, out, 1e-3, 1e-3);
 }
 
 /// One route of `time_to_answer`: the baseline's number density in a box of
-/// `edge` m. The 1 mm box is the baseline's own, where the 10,000
-/// collisions take about 0.9 s of gas time and a fifth of the particles
-/// merge on the way.
-fn answer_route(threads: usize, runs: usize, out: &Path, edge: f64) {
+/// `edge` m, steps of `dt` s (2e-3 s = 0.091 tau_eta, the longest under
+/// the correlated step warning; validation/dt-convergence and
+/// validation/time-to-answer show the counts converged there). The 1 mm box
+/// is the baseline's own, where the 10,000 collisions take about 0.9-1 s of
+/// gas time and a fifth of the particles merge on the way. The interval is
+/// that of one field realisation: seeds scatter by more
+/// (validation/time-to-answer).
+fn answer_route(threads: usize, runs: usize, out: &Path, edge: f64, dt: f64) {
     // The baseline case's 50000 particles per mm^3.
     let n = (5e4 * (edge / 1e-3_f64).powi(3)).round() as u64;
     let mut walls = Vec::new();
@@ -418,7 +422,7 @@ fn answer_route(threads: usize, runs: usize, out: &Path, edge: f64) {
             "motion.model=correlated".to_string(),
             format!("particles.count={n}"),
             format!("domain.edge_m={edge:e}"),
-            "run.dt_s=1e-3".into(),
+            format!("run.dt_s={dt:e}"),
             "run.end_time_s=2.0".into(),
             "run.stop_at_collisions=10000".into(),
             "output.interval_s=2e-2".into(),
@@ -442,9 +446,10 @@ fn answer_route(threads: usize, runs: usize, out: &Path, edge: f64) {
     let ci = &f["f_c_per_m3_s_ci95"];
     let half = (ci[1].as_f64().unwrap_or(f64::NAN) - ci[0].as_f64().unwrap_or(f64::NAN)) / 2.0;
     println!(
-        "correlated f_c to +-1 % (N = {n} in a {edge:e} m box, dt = 1e-3 s, stop at 10,000 \
-         collisions; median of {runs}): {wall:.2} s wall (target <= 5 s: {}), {cpu:.2} s CPU, \
-         {} collisions in {} s of gas time, f_c = {f_c:.4e} m^-3 s^-1 +- {:.2} %",
+        "correlated f_c from 10,000 collisions (N = {n} in a {edge:e} m box, dt = {dt:e} s, stop \
+         at 10,000 collisions; median of {runs}): {wall:.2} s wall (target <= 5 s: {}), {cpu:.2} s \
+         CPU, {} collisions in {} s of gas time, f_c = {f_c:.4e} m^-3 s^-1 +- {:.2} % (95 %, this \
+         field realisation's)",
         verdict(wall <= 5.0),
         last["counts"]["collisions"],
         last["run"]["end_time_s"],
