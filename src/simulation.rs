@@ -381,7 +381,9 @@ impl Simulation {
             self.sort_storage(n, Sort::MidStep);
             if relative {
                 // The sort moved the particles but not the references: measure
-                // again (the same extents, summed in the new order).
+                // again (the same extents, the common offset summed in the new
+                // order). They do not depend on the cells, so the grid still
+                // fits them (those wider than half a cell go to the wide pass).
                 let (gradient_bound, frame_acceleration) = shared.expect("relative extents");
                 let flow = SharedFlow {
                     gradient_bound,
@@ -391,13 +393,7 @@ impl Simulation {
                 };
                 self.search
                     .relative_extents(&self.paths, &self.particles.diameter, &flow, dt);
-                if self.search.needed_reach(&self.particles.diameter) > self.grid.cell_edge() {
-                    self.search.absolute_extents(&self.paths);
-                    let m = self.cells_for_extents(n)?;
-                    if m != n {
-                        self.sort_storage(m, Sort::MidStep);
-                    }
-                }
+                self.search.needed_reach(&self.particles.diameter);
             }
         }
         Ok(())

@@ -220,6 +220,7 @@ impl CellGrid {
     /// found per particle, not per cell: with several cells per particle most
     /// cells are empty, and a branch on each would cost more than the few
     /// loads. Needs at least 3 cells per edge.
+    #[inline(always)]
     pub fn for_each_half_stencil_in_row(
         &self,
         row: usize,

@@ -156,6 +156,12 @@ pub struct PairSearch {
     relative: Option<f64>,
     d_max: f64,
     ext_max: f64,
+    /// The reach the cells were last sized for (`cell_reach`), m.
+    cells_reach: f64,
+    /// The slots whose own reach is more than half a cell, in slot order,
+    /// and a flag per slot: their pairs are tested by the wide pass.
+    wide: Vec<usize>,
+    is_wide: Vec<bool>,
 }
 
 /// What the pair search needs of a flow that carries neighbours alike: a
@@ -237,7 +243,76 @@ impl PairSearch {
                 largest_extent: self.ext_max,
             });
         }
-        Ok(choose_cells(current, needed, diameter.len(), edge))
+        self.cells_reach = self.cell_reach(diameter, edge, needed);
+        Ok(choose_cells(
+            current,
+            self.cells_reach,
+            diameter.len(),
+            edge,
+        ))
+    }
+
+    /// The reach to size the cells for, m: `full` (the largest, so that every
+    /// pair that can touch lies in neighbouring cells), or a smaller step
+    /// of the ladder c_k = c_0 1.25^k above the cells CELLS_PER_PARTICLE
+    /// allows (c_0), leaving the particles whose own reach d + 2e exceeds it
+    /// to the wide pass of `find`, which visits more layers of cells around
+    /// each. The step is the one of least estimated work: the half stencil's
+    /// 14 cells for every particle plus, per wide particle, twice its
+    /// (2L + 1)^3 cells (scalar tests), each cell holding in proportion to
+    /// c_k^3. A few fast (`langevin`) or grown particles then no longer set
+    /// the cells of all.
+    fn cell_reach(&self, diameter: &[f64], edge: f64, full: f64) -> f64 {
+        const BINS: usize = 48;
+        let n = diameter.len();
+        let c0 = edge / cells_for_count(n) as f64;
+        if full <= c0 {
+            return full;
+        }
+        let ladder = |k: usize| c0 * 1.25f64.powi(k as i32);
+        // How many particles need each step of the ladder, by fixed chunks.
+        let count = diameter
+            .par_chunks(PASS_CHUNK)
+            .zip(self.extent.par_chunks(PASS_CHUNK))
+            .map(|(d, e)| {
+                let mut h = [0u32; BINS];
+                for (&d, &e) in d.iter().zip(e) {
+                    let v = (d + 2.0 * e) * (1.0 + 1e-9);
+                    let k = if v <= c0 {
+                        0
+                    } else {
+                        ((v / c0).ln() / 1.25f64.ln()).ceil() as usize
+                    };
+                    h[k.min(BINS - 1)] += 1;
+                }
+                h
+            })
+            .reduce(
+                || [0u32; BINS],
+                |mut a, b| {
+                    a.iter_mut().zip(b).for_each(|(a, b)| *a += b);
+                    a
+                },
+            );
+        let mut best = (14.0 * n as f64 * full.powi(3), full);
+        for k in 0..BINS {
+            let c = ladder(k);
+            if c >= full {
+                break;
+            }
+            let wide: f64 = (k + 1..BINS)
+                .filter(|&j| count[j] > 0)
+                .map(|j| {
+                    let layers = ((0.5 * ladder(j).min(full) + 0.5 * full) / c).ceil();
+                    2.0 * count[j] as f64 * (2.0 * layers + 1.0).powi(3)
+                })
+                .sum();
+            let work = (14.0 * n as f64 + wide) * c.powi(3);
+            if work < best.0 {
+                best = (work, c);
+            }
+        }
+        best.1
     }
 
     /// The cell edge the extents need: the largest diameter plus twice the
@@ -261,7 +336,7 @@ impl PairSearch {
     /// particles only, rather than at the next step's cell stage, where it
     /// would also move their paths. Before any trajectory step, `current`.
     pub fn cells_for_next_step(&self, current: usize, count: usize, edge: f64) -> usize {
-        let needed = (self.d_max + 2.0 * self.ext_max) * 1.02;
+        let needed = self.cells_reach * 1.02;
         if current == 0 || needed == 0.0 || 2.0 * needed >= edge {
             return current;
         }
@@ -295,7 +370,29 @@ impl PairSearch {
             .all(|(k, &i)| i as usize == k));
         self.reaches.fill(pos, diameter, &self.extent, bx.edge);
         self.chunk_candidates.resize_with(CHUNKS, Vec::new);
-        let reaches = &self.reaches;
+        // Particles whose own reach is more than half a cell may touch one
+        // beyond the neighbouring cells: the wide pass below tests all their
+        // pairs, the cell pass none.
+        let h = grid.cell_edge();
+        self.wide.clear();
+        // None can be wide where the largest diameter and extent fit.
+        let any_wide = (self.d_max + 2.0 * self.ext_max) * (1.0 + 1e-9) > h;
+        if any_wide {
+            self.is_wide.clear();
+            self.is_wide.resize(pos.len(), false);
+            for (k, (&d, &e)) in diameter.iter().zip(&self.extent).enumerate() {
+                if (d + 2.0 * e) * (1.0 + 1e-9) > h {
+                    self.wide.push(k);
+                    self.is_wide[k] = true;
+                }
+            }
+        }
+        // The cell pass passes over them: a NaN reach fails every test.
+        for &k in &self.wide {
+            self.reaches.near[k][3] = f32::NAN;
+        }
+        let (reaches, wide, is_wide) = (&self.reaches, &self.wide, &self.is_wide);
+        let narrow = |a: usize, b: usize| !any_wide || !(is_wide[a] || is_wide[b]);
         // Slots a and b, b's position seen from a's cell: r from a to b. The
         // secants widened by the bows rule out almost every pair; the rest
         // are resolved on the curves.
@@ -334,7 +431,7 @@ impl PairSearch {
                         for a in grid.cell_range(c) {
                             // Storage is in cell order: entries are slots.
                             grid.for_each_entry_near(grid.coords_of(a), 1, |b| {
-                                if b > a {
+                                if b > a && narrow(a, b) {
                                     test(a, b, bx.min_image(&pos[a], &pos[b]), out);
                                 }
                             });
@@ -363,6 +460,38 @@ impl PairSearch {
                                     break;
                                 }
                             }
+                        }
+                    });
+                }
+            });
+        // The wide pass: every partner within each wide particle's reach plus
+        // the largest, over as many layers of cells as that spans; a pair of
+        // two wide ones from the lower slot. In the same fixed chunks.
+        let largest = 0.5 * self.d_max + self.ext_max;
+        let edge = bx.edge as f32;
+        let per_chunk = wide.len().div_ceil(CHUNKS).max(1);
+        if wide.is_empty() {
+            for out in &self.chunk_candidates {
+                queue.extend(out);
+            }
+            return;
+        }
+        for &k in wide {
+            self.reaches.near[k][3] = reach(diameter[k], self.extent[k], self.reaches.margin);
+        }
+        let reaches = &self.reaches;
+        self.chunk_candidates
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, out)| {
+                let from = (k * per_chunk).min(wide.len());
+                let to = ((k + 1) * per_chunk).min(wide.len());
+                for &a in &wide[from..to] {
+                    let reach = 0.5 * diameter[a] + self.extent[a] + largest;
+                    let layers = (reach / h).ceil().max(1.0) as usize;
+                    grid.for_each_entry_near(grid.coords_of(a), layers, |b| {
+                        if b != a && !(is_wide[b] && b < a) && reaches.near_pair(a, b, edge) {
+                            test(a, b, bx.min_image(&pos[a], &pos[b]), out);
                         }
                     });
                 }
@@ -498,6 +627,100 @@ impl PairSearch {
 mod tests {
     use super::*;
     use rand::Rng;
+
+    #[test]
+    fn find_with_wide_particles_matches_brute_force() {
+        // Ballistic particles in a 1 mm box, most slow and small, a few fast
+        // or large (wide: their reach is more than half a cell), on grids from
+        // the finest the count allows to one every pair fits: the contacts
+        // found are those of every pair tested directly, for each grid.
+        let mut rng = crate::rng::stream(9, crate::rng::Purpose::Placement, 0, 0);
+        let edge = 1e-3;
+        let bx = PeriodicBox { edge };
+        let (n, dt) = (3000, 1e-4);
+        let mut unit = || Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0));
+        let raw: Vec<(Vec3, Vec3, f64)> = (0..n)
+            .map(|k| {
+                let x = (unit() + Vec3::repeat(1.0)) * 0.5 * edge;
+                let (speed, d) = match k % 100 {
+                    0 => (0.3, 2e-5),
+                    1 => (0.03, 6e-5),
+                    _ => (0.03, 1.5e-5),
+                };
+                (x, unit() * speed, d)
+            })
+            .collect();
+        let mut brute: Option<Vec<(u32, u32, u64)>> = None;
+        for cells in [24, 16, 8, 4] {
+            // Storage in the grid's cell order, as the step keeps it.
+            let mut grid = CellGrid::default();
+            let xs: Vec<Vec3> = raw.iter().map(|r| r.0).collect();
+            grid.build_alive(&xs, None, cells, edge);
+            let order: Vec<usize> = grid.order().iter().map(|&i| i as usize).collect();
+            let pos: Vec<Vec3> = order.iter().map(|&i| raw[i].0).collect();
+            grid.build_alive(&pos, None, cells, edge);
+            let vel: Vec<Vec3> = order.iter().map(|&i| raw[i].1).collect();
+            let diameter: Vec<f64> = order.iter().map(|&i| raw[i].2).collect();
+            let tau = vec![f64::INFINITY; n];
+            let paths: Vec<Path> = vel
+                .iter()
+                .map(|&v| Path::start(0.0, Vec3::zeros(), v, v, f64::INFINITY, dt))
+                .collect();
+            let motion = Motion {
+                vel: &vel,
+                us: &vel,
+                tau: &tau,
+            };
+            let mut search = PairSearch {
+                extent: paths.iter().map(|p| p.extent()).collect(),
+                ..PairSearch::default()
+            };
+            search.needed_reach(&diameter);
+            let mut queue = ContactQueue::default();
+            queue.reset(n);
+            search.find(&pos, &diameter, &paths, motion, &grid, &bx, dt, &mut queue);
+            if cells == 24 {
+                assert!(
+                    !search.wide.is_empty(),
+                    "the finest grid has wide particles"
+                );
+            }
+            let alive = vec![true; n];
+            let mut found = Vec::new();
+            while let Some(c) = queue.pop_valid(&alive) {
+                // By original index, so that grids can be compared.
+                let (a, b) = (order[c.i as usize] as u32, order[c.j as usize] as u32);
+                found.push((a.min(b), a.max(b), c.t.to_bits()));
+            }
+            found.sort();
+            let all = brute.get_or_insert_with(|| {
+                let mut all = Vec::new();
+                for a in 0..n {
+                    for b in a + 1..n {
+                        let (pa, pb) = (&paths[a], &paths[b]);
+                        let r = bx.min_image(&pos[a], &pos[b]);
+                        let contact = 0.5 * (diameter[a] + diameter[b]);
+                        if let Some(t) = first_contact(
+                            r,
+                            &motion.mover(a, pa),
+                            &motion.mover(b, pb),
+                            contact,
+                            0.0,
+                            dt,
+                        ) {
+                            let (i, j) = (order[a] as u32, order[b] as u32);
+                            all.push((i.min(j), i.max(j), t.to_bits()));
+                        }
+                    }
+                }
+                all.sort();
+                all
+            });
+            let pairs = |v: &[(u32, u32, u64)]| v.iter().map(|c| (c.0, c.1)).collect::<Vec<_>>();
+            assert_eq!(pairs(&found), pairs(all), "{cells} cells an edge");
+            assert!(all.len() > 20, "{} contacts", all.len());
+        }
+    }
 
     #[test]
     fn relative_reaches_pass_every_pair_that_touches() {
