@@ -10,15 +10,16 @@
 #   St 0.05-0.5.
 # Each run's summary.json goes to $DNS_WORK/kernel-N/<name>/; kernel.py
 # tabulates them into kernel-N.md (with --update next to this script).
-# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--reuse]
+# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--gravity] [--reuse]
 # (another --diameter than 1e-4 m or --kmax-eta than 1: dns only, results as
 # kernel-N-dD-kK, e.g. --grid 48 --kmax-eta 1.5 is the 32^3 box resolved finer; --reuse keeps
-# the runs whose summary.json is there)
+# the runs whose summary.json is there; --gravity: gravity 9.81 m/s^2 on, dns
+# only, results as kernel-N-g, set beside Ayala, Rosa & Wang 2008 by published.py)
 # (--update also redraws kernel.svg from every kernel-N.json here).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-update="" reuse="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1
+update="" reuse="" gravity="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1
 while [ $# -gt 0 ]; do
     case "$1" in
         --update) update=1; shift ;;
@@ -30,6 +31,7 @@ while [ $# -gt 0 ]; do
         --diameter) diameter="$2"; shift 2 ;;
         --reuse) reuse=1; shift ;;
         --kmax-eta) kmax="$2"; shift 2 ;;
+        --gravity) gravity=1; shift ;;
         *) echo "usage: $0 [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST']" >&2; exit 2 ;;
     esac
 done
@@ -39,12 +41,17 @@ work="${DNS_WORK:-$(mktemp -d)}"
 label=$grid
 [ "$diameter" = 1e-4 ] || label="$label-d$diameter"
 [ "$kmax" = 1 ] || label="$label-k$kmax"
+[ -z "$gravity" ] || label="$label-g"
 out="$work/kernel-$label"
 mkdir -p "$out"
 base="$root/cases/paper/baseline.toml"
 common=(--set collision.ghost=true --set 'particles.placement="poisson"' --set particles.diameter_m=$diameter
         --set run.dt_s=1e-3 --set "run.end_time_s=$t_end" --set kernel.start_time_s=0.11
         --set kernel.sample_interval_s=2e-3 --set output.write_events=false --set output.interval_s=0.05)
+# Settling (docs/model.md section 10) of the inertial runs; tracers cannot settle, so
+# dns-tracer stays gravity-free (a check, and the St scale). The field file is shared.
+grav=()
+[ -z "$gravity" ] || grav=(--set 'forces.gravity_m_s2=[0.0,0.0,-9.81]')
 run() {
     local name=$1; shift
     if [ -n "$reuse" ] && [ -f "$out/$name/summary.json" ]; then return; fi
@@ -71,10 +78,10 @@ if [ "$only" != correlated ]; then
     run dns-tracer "${dns[@]}" --set motion.tracer=true
     for st in $st_list; do
         rho=$(density_for dns-tracer "$st")
-        run "dns-st$st" "${dns[@]}" --set "particles.density_kg_m3=$rho"
+        run "dns-st$st" "${dns[@]}" "${grav[@]}" --set "particles.density_kg_m3=$rho"
     done
 fi
-if [ "$only" != dns ] && [ "$grid" = 32 ] && [ "$diameter" = 1e-4 ] && [ "$kmax" = 1 ]; then
+if [ "$only" != dns ] && [ "$grid" = 32 ] && [ "$diameter" = 1e-4 ] && [ "$kmax" = 1 ] && [ -z "$gravity" ]; then
     # A 3-eta box (1.725 mm) of its own, the largest correlated represents;
     # 1000 particles (volume fraction 0.10, Poisson ghosts pass through each other).
     cor=(--set 'motion.model="correlated"' --set particles.count=1000 --set domain.edge_m=1.725e-3)
@@ -85,9 +92,12 @@ if [ "$only" != dns ] && [ "$grid" = 32 ] && [ "$diameter" = 1e-4 ] && [ "$kmax"
     done
 fi
 (cd "$here" && python3 kernel.py "$out" "$label") > "$out/kernel-$label.md"
+# With gravity: the same runs beside the Ayala, Rosa & Wang (2008) parameterization.
+[ -z "$gravity" ] || (cd "$here" && python3 published.py "$out" "$label") >> "$out/kernel-$label.md"
 cat "$out/kernel-$label.md"
 if [ -n "$update" ]; then
     cp "$out/kernel-$label.md" "$out/kernel-$label.json" "$here/"
-    (cd "$here" && python3 kernel_figure.py kernel.svg kernel-*.json &&
+    # The figure is of the gravity-free runs (kernel-N-g apart).
+    (cd "$here" && python3 kernel_figure.py kernel.svg $(ls kernel-*.json | grep -v -- '-g\.json$') &&
         if command -v rsvg-convert >/dev/null; then rsvg-convert kernel.svg -o kernel.png; fi)
 fi
