@@ -6,7 +6,7 @@ import json, math, sys
 
 out, files = sys.argv[1], sys.argv[2:]
 series = []
-colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"]
+colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b"]
 for k, f in enumerate(files):
     rows = json.load(open(f))
     dns = [r for r in rows if r["run"].startswith("dns")]
@@ -14,7 +14,7 @@ for k, f in enumerate(files):
     if dns:
         r0 = dns[0]
         name = f"dns {r0['grid']}^3, Re_lambda {r0['re_lambda']:.0f}, R/eta {r0['r_over_eta']:.2f}"
-        series.append((name, colours[k % 4], "o", dns))
+        series.append((name, colours[k % len(colours)], "o", dns))
     if cor:
         series.append((f"correlated, 3 eta box, R/eta {cor[0]['r_over_eta']:.2f}", "#ff7f0e", "s", cor))
 
