@@ -10,17 +10,19 @@
 #   St 0.05-0.5.
 # Each run's summary.json goes to $DNS_WORK/kernel-N/<name>/; kernel.py
 # tabulates them into kernel-N.md (with --update next to this script).
-# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--gravity] [--dt S] [--reuse]
+# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--gravity] [--dt S] [--start T] [--reuse]
 # (another --diameter than 1e-4 m or --kmax-eta than 1: dns only, results as
 # kernel-N-dD-kK, e.g. --grid 48 --kmax-eta 1.5 is the 32^3 box resolved finer; --reuse keeps
 # the runs whose summary.json is there; --gravity: gravity 9.81 m/s^2 on, dns
 # only, results as kernel-N-g, set beside Ayala, Rosa & Wang 2008 by published.py;
-# --dt S: another time step than 1e-3 s, results as kernel-N-...-dtS, a convergence check)
+# --dt S: another time step than 1e-3 s, results as kernel-N-...-dtS, a convergence check;
+# --start T: the kernel's window from T s (default 0.11) to --time; either not the default:
+# results as kernel-N-...-wT-END. Settling ghosts need a later, longer window: docs/dns.md section 7)
 # (--update also redraws kernel.svg from every kernel-N.json here).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-update="" reuse="" gravity="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1 dt=1e-3
+update="" reuse="" gravity="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1 dt=1e-3 t_start=0.11
 while [ $# -gt 0 ]; do
     case "$1" in
         --update) update=1; shift ;;
@@ -34,6 +36,7 @@ while [ $# -gt 0 ]; do
         --kmax-eta) kmax="$2"; shift 2 ;;
         --gravity) gravity=1; shift ;;
         --dt) dt="$2"; shift 2 ;;
+        --start) t_start="$2"; shift 2 ;;
         *) echo "usage: $0 [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST']" >&2; exit 2 ;;
     esac
 done
@@ -45,11 +48,12 @@ label=$grid
 [ "$kmax" = 1 ] || label="$label-k$kmax"
 [ -z "$gravity" ] || label="$label-g"
 [ "$dt" = 1e-3 ] || label="$label-dt$dt"
+[ "$t_start-$t_end" = 0.11-0.55 ] || label="$label-w$t_start-$t_end"
 out="$work/kernel-$label"
 mkdir -p "$out"
 base="$root/cases/paper/baseline.toml"
 common=(--set collision.ghost=true --set 'particles.placement="poisson"' --set particles.diameter_m=$diameter
-        --set run.dt_s=$dt --set "run.end_time_s=$t_end" --set kernel.start_time_s=0.11
+        --set run.dt_s=$dt --set "run.end_time_s=$t_end" --set kernel.start_time_s=$t_start
         --set kernel.sample_interval_s=2e-3 --set output.write_events=false --set output.interval_s=0.05)
 # Settling (docs/model.md section 10) of the inertial runs; tracers cannot settle, so
 # dns-tracer stays gravity-free (a check, and the St scale). The field file is shared.
