@@ -72,6 +72,22 @@ def ayala(s):
     return g, wr, st, v_t / v_k, c1, beta, beta_field
 
 
+def blocks(run_dir, t0):
+    """The 95 % half-width, relative, of the mean contact rate over 4 blocks of the window, from
+    timeseries.csv's contacts per output interval: a check on the batch-means interval where the
+    rate swings slowly (settling ghosts). t(3) = 3.182."""
+    import csv
+    rows = list(csv.DictReader(open(os.path.join(run_dir, "timeseries.csv"))))
+    t = [float(r["time_s"]) for r in rows]
+    step = t[1] - t[0]
+    c = [int(r["collisions_interval"]) for r, ti in zip(rows, t) if ti - step >= t0 - 1e-9]
+    n = len(c) // 4
+    b = [sum(c[len(c) - (4 - i) * n:len(c) - (3 - i) * n]) for i in range(4)]
+    m = sum(b) / 4
+    sd = math.sqrt(sum((x - m) ** 2 for x in b) / 3)
+    return 3.182 * sd / 2 / m
+
+
 def cell(v, ci=None, scale=1.0):
     if v is None:
         return "-"
@@ -95,10 +111,12 @@ print("Ayala's parameterization at each run's R, tau_p (St), settling speed v_t 
       "'-' in a run without gravity, and so is its kernel. Ayala's <abs(w_r)> "
       "(sigma^2 of its Part 2 theory, Dodin-Elperin at equal tau_p) needs beta = 2^1/2 lambda/L_e < 2^-1/2: "
       "'-' where it is not (every Re_lambda below 60 with Ayala's L_e), and so is its kernel. Ours/Ayala in the "
-      "ratio columns; ours with 95 % batch-means intervals (the counted kernel's too).\n")
-print("| run | St (tau_p at v_t) | Sv = v_t/v_k | beta (Ayala's L_e; field's L) | C1 | g(R) ours | g Ayala | ratio "
-      "| <abs(w_r)>/(R/tau_eta) ours | Ayala | ratio | Gamma/Gamma_ST counted ours | kinematic ours | Ayala | ratio |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+      "ratio columns; ours with 95 % batch-means intervals (the counted kernel's too); '4 blocks': the 95 % "
+      "half-width of the counted rate from 4 blocks of the window (timeseries.csv), a check where the rate "
+      "swings slowly.\n")
+print("| run | window s | St (tau_p at v_t) | Sv = v_t/v_k | beta (Ayala's L_e; field's L) | C1 | g(R) ours | g Ayala | ratio "
+      "| <abs(w_r)>/(R/tau_eta) ours | Ayala | ratio | Gamma/Gamma_ST counted ours | 4 blocks +- | kinematic ours | Ayala | ratio |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for name, s in rows:
     k, dns = s["kernel"], s["dns"]
     g, wr, st, sv, c1, beta, beta_field = ayala(s)
@@ -107,9 +125,10 @@ for name, s in rows:
     ours_wr = k["mean_abs_radial_velocity_m_s"]
     gam = 2 * math.pi * R ** 2 * wr * g if g is not None and wr is not None else None
     ours_gam = k["gamma_m3_s"]
-    print(f"| {name} | {st:.3f} | {sv:.2f} | {beta:.2f}; {beta_field:.2f} | {cell(c1)} | {cell(k['g_contact'], k['g_contact_ci95'])} | {cell(g)} "
+    w0 = k["start_time_s"]
+    print(f"| {name} | {w0:.2f}-{w0 + k['window_s']:.2f} | {st:.3f} | {sv:.2f} | {beta:.2f}; {beta_field:.2f} | {cell(c1)} | {cell(k['g_contact'], k['g_contact_ci95'])} | {cell(g)} "
           f"| {ratio(k['g_contact'], g)} | {cell(ours_wr, k['mean_abs_radial_velocity_m_s_ci95'], u)} "
           f"| {cell(wr, None, u)} | {ratio(ours_wr, wr)} "
-          f"| {cell(ours_gam, k.get('gamma_m3_s_batch_ci95'), gst)} "
+          f"| {cell(ours_gam, k.get('gamma_m3_s_batch_ci95'), gst)} | {100 * blocks(os.path.join(d, name), w0):.0f} % "
           f"| {cell(k['kinematic_gamma_m3_s'], k['kinematic_gamma_m3_s_ci95'], gst)} "
           f"| {cell(gam, None, gst)} | {ratio(ours_gam, gam)} |")
