@@ -104,7 +104,7 @@ fi
 cat "$out/kernel-$label.md"
 if [ -n "$update" ]; then
     cp "$out/kernel-$label.md" "$out/kernel-$label.json" "$here/"
-    # The figure is of the gravity-free runs (kernel-N-g apart).
-    (cd "$here" && python3 kernel_figure.py kernel.svg $(ls kernel-*.json | grep -v -- '-g\.json$') &&
+    # The figure is of the gravity-free runs of the first window (kernel-N-g, -w, -dt apart).
+    (cd "$here" && python3 kernel_figure.py kernel.svg $(ls kernel-*.json | grep -Ev -- '-(g|w|dt)') &&
         if command -v rsvg-convert >/dev/null; then rsvg-convert kernel.svg -o kernel.png; fi)
 fi
