@@ -305,23 +305,28 @@ fn standard_error(x: &[f64]) -> Option<(f64, usize)> {
     Some(((var / n as f64).sqrt(), n))
 }
 
-/// The 95 % t-interval about `estimate` from the wider of two batch-means
-/// standard errors, of the values `a` (time batches) and `b` (pair groups);
-/// None with fewer than two values in both or a non-finite estimate.
+/// The 95 % t-interval about `estimate`, the wider of two batch-means
+/// intervals: of the values `a` (time batches; the widest of them merged
+/// into 20, 10, 5 and 4 consecutive batches, so that swings of the flow
+/// that last several batches still show) and of `b` (pair groups); None
+/// with fewer than two values in both or a non-finite estimate.
 fn wider_interval(estimate: f64, a: &[f64], b: &[f64]) -> Option<[f64; 2]> {
-    let (se, n) = match (standard_error(a), standard_error(b)) {
-        (Some(a), Some(b)) => {
-            if a.0 >= b.0 {
-                a
-            } else {
-                b
-            }
-        }
-        (Some(a), None) => a,
-        (None, Some(b)) => b,
+    let half_width = |x: &[f64]| standard_error(x).map(|(se, n)| t95(n - 1) * se);
+    let time = [1, 2, 4, 5]
+        .iter()
+        .filter_map(|&m| {
+            let merged: Vec<f64> = a
+                .chunks_exact(m)
+                .map(|c| c.iter().sum::<f64>() / m as f64)
+                .collect();
+            half_width(&merged)
+        })
+        .reduce(f64::max);
+    let half = match (time, half_width(b)) {
+        (Some(a), Some(b)) => a.max(b),
+        (Some(h), None) | (None, Some(h)) => h,
         (None, None) => return None,
     };
-    let half = t95(n - 1) * se;
     estimate
         .is_finite()
         .then_some([estimate - half, estimate + half])
@@ -629,8 +634,10 @@ pub fn summary(r: &RunResult) -> Option<Value> {
              the counted kernel, as for the shell numbers below, which sees contacts that come in bursts); g_contact = shell pairs \
              R <= r < R (1 + {f}) over those of a uniform distribution (pairs x shell volume / V, per sample), \
              mean_abs_radial_velocity_m_s = <|w_r|> of those pairs, kinematic_gamma_m3_s = 2 pi R^2 <|w_r|> g \
-             (spherical formulation); their 95 % intervals are t-intervals of batch means, the wider of {TIME_BATCHES} \
-             batches in time and {PAIR_GROUPS} groups of pairs (by the sum of the two ids modulo {PAIR_GROUPS}); \
+             (spherical formulation); their 95 % intervals are t-intervals of batch means, the widest of {TIME_BATCHES} \
+             batches in time (and of those merged into 10, 5 and 4 consecutive ones, for slow swings of the flow) and \
+             {PAIR_GROUPS} groups of pairs (by the sum of the two ids modulo {PAIR_GROUPS}); swings longer than a quarter \
+             of the window are not seen: compare longer windows or seeds; \
              Saffman-Turner (8 pi/15)^1/2 R^3 (eps/nu)^1/2 at {eps_source}; kinetic theory pi R^2 4 sigma/pi^1/2 at \
              the motion's per-component velocity std sigma = {sigma:e} m/s; rate_at_case_density_per_m3_s = \
              n1 n2 Gamma (n^2/2 Gamma for like sizes) at number_density_per_m3 ({}), split by the classes' counts; \
@@ -673,5 +680,33 @@ mod tests {
         assert_eq!(got, want);
         assert_eq!(got.iter().sum::<f64>(), 60.0 * 59.0 / 2.0);
         assert_eq!(s.counts, vec![37, 23]);
+    }
+
+    #[test]
+    fn slow_swings_widen_the_batch_interval() {
+        // Twenty batches in four runs of five alike (a swing lasting a
+        // quarter of the window): the 20-batch interval would be +-0.24; the
+        // four merged batches 1, 2, 1, 2 give +-t_3 0.289 = +-0.918.
+        let a: Vec<f64> = (0..20)
+            .map(|b| if (b / 5) % 2 == 0 { 1.0 } else { 2.0 })
+            .collect();
+        let [lo, hi] = wider_interval(1.5, &a, &[]).unwrap();
+        let want = 3.182 * (1.0f64 / 3.0).sqrt() / 2.0;
+        assert!(((hi - lo) / 2.0 - want).abs() < 1e-3, "{lo} {hi}");
+        // Alternating batches (no slow swing): merging only averages them
+        // out, and the 20-batch interval stands.
+        let a: Vec<f64> = (0..20)
+            .map(|b| if b % 2 == 0 { 1.0 } else { 2.0 })
+            .collect();
+        let [lo, hi] = wider_interval(1.5, &a, &[]).unwrap();
+        let sd = (20.0f64 * 0.25 / 19.0).sqrt();
+        assert!(
+            ((hi - lo) / 2.0 - 2.093 * sd / 20f64.sqrt()).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        // The pair groups' interval where it is the wider.
+        let b = [0.0, 3.0, 0.0, 3.0];
+        let [lo, _] = wider_interval(1.5, &a, &b).unwrap();
+        assert!((1.5 - lo - 3.182 * 3f64.sqrt() / 2.0).abs() < 1e-9);
     }
 }
