@@ -37,7 +37,7 @@ for r in $(seq 1 "$repeats"); do
         out="$work/a-$dt-$r"
         /usr/bin/time -f "%e %U" -o "$work/time" "$bin" run "$base" --out "$out" --quiet "${correlated[@]}" \
             --set "run.dt_s=$dt" --set run.end_time_s=2.0 --set output.interval_s=2e-2 \
-            --set run.stop_at_collisions=10000 > /dev/null
+            --set run.stop_at_collisions=10000 > /dev/null 2>&1
         echo "$dt $r $(cat "$work/time") $out" >> "$work/a.txt"
     done
 done
@@ -61,7 +61,7 @@ for seed in $(seq 1 "$seeds"); do
     for dt in 2e-3 1e-3; do
         "$bin" run "$base" --out "$work/c-$dt-$seed" --quiet --threads 1 "${correlated[@]}" \
             --set "run.dt_s=$dt" --set run.end_time_s=0.9 --set output.interval_s=0.1 \
-            --set "run.seed=$seed" > /dev/null &
+            --set "run.seed=$seed" > /dev/null 2>&1 &
     done
     wait
 done
