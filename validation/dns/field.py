@@ -5,8 +5,13 @@ power, isotropy of the components. Written from docs/dns.md alone (layout:
 two header lines, then little-endian f64: time, then per component the
 half spectrum (jy, kz, jx) as re, im pairs)."""
 import json, sys
-import numpy as np
-from pope import pope
+
+try:
+    import numpy as np
+except ImportError:
+    from pyenv import rerun_in_venv
+    rerun_in_venv(["numpy"])
+from pope import fit_constants, pope
 
 path = sys.argv[1]
 raw = open(path, "rb").read()
@@ -44,7 +49,10 @@ print(f"| derivative skewness (at release) | {report['derivative_skewness']:.3f}
 print(f"| <u^2>/<v^2>/<w^2> over their mean | " + " / ".join(f"{x / np.mean(comps):.3f}" for x in comps) + " |")
 print()
 Lp = k**1.5 / eps
-print("| k eta | E / (eps nu^5)^1/4, DNS | Pope's model | DNS / model |\n|---|---|---|---|")
+cL, ceta = fit_constants(k, eps, nu)
+print(f"Pope's model with his high-Re constants (c_L 6.78, c_eta 0.40), and with c_L = {cL:.3f}, "
+      f"c_eta = {ceta:.3f} fitted to this snapshot's k and 2 nu sum k^2 E (L = k^1.5/eps = {Lp:.4e} m).\n")
+print("| k eta | E / (eps nu^5)^1/4, DNS | Pope, high Re | DNS / it | Pope, fitted | DNS / it |\n|---|---|---|---|---|---|")
 scale = (eps * nu**5) ** 0.25
 for s in range(1, len(E)):
     ke = s * k0 * eta
@@ -52,5 +60,7 @@ for s in range(1, len(E)):
     if s > (n - 1) // 3:
         break
     if s in (1, 2, 3, 4, 6, 8, 11, 16) or s == (n - 1) // 3:
-        model = pope(s * k0, eps, nu, Lp) / scale
-        print(f"| {ke:.3f} | {E[s] / scale:.4e} | {model:.4e} | {E[s] / scale / model:.3f} |")
+        high = pope(s * k0, eps, nu, Lp) / scale
+        fit = pope(s * k0, eps, nu, Lp, cL=cL, ceta=ceta) / scale
+        d = E[s] / scale
+        print(f"| {ke:.3f} | {d:.4e} | {high:.4e} | {d / high:.3f} | {fit:.4e} | {d / fit:.3f} |")

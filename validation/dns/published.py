@@ -6,7 +6,7 @@ Gamma/Gamma_ST, ours (95 % intervals) and Ayala's, evaluated at the run's
 own R, tau_p, settling speed and the dns field's achieved eta, tau_eta,
 eps and Re_lambda. Prints markdown. Usage: python3 published.py DIR LABEL
 (installs particula into ${DNS_WORK:-/tmp}/pvenv when it is missing)."""
-import json, math, os, subprocess, sys
+import json, math, os, sys
 
 try:
     import numpy as np
@@ -19,16 +19,8 @@ try:
     from particula.dynamics.coagulation.turbulent_dns_kernel.sigma_relative_velocity_ao2008 import (
         get_relative_velocity_variance)
 except ImportError:
-    # A fresh machine: a venv of its own, then this script again under it.
-    venv = os.path.join(os.environ.get("DNS_WORK", "/tmp"), "pvenv")
-    py = os.path.join(venv, "bin", "python")
-    if os.environ.get("PUBLISHED_BOOTSTRAPPED"):
-        sys.exit(f"particula still not importable under {py}")
-    if not os.path.exists(py):
-        subprocess.run([sys.executable, "-m", "venv", venv], check=True, stdout=sys.stderr)
-    subprocess.run([py, "-m", "pip", "install", "--quiet", "particula==0.2.10"], check=True, stdout=sys.stderr)
-    os.environ["PUBLISHED_BOOTSTRAPPED"] = "1"
-    os.execv(py, [py] + sys.argv)
+    from pyenv import rerun_in_venv
+    rerun_in_venv(["particula==0.2.10"])
 
 d, label = sys.argv[1], sys.argv[2]
 A = np.array
