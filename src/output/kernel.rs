@@ -305,23 +305,43 @@ fn standard_error(x: &[f64]) -> Option<(f64, usize)> {
     Some(((var / n as f64).sqrt(), n))
 }
 
+/// The lag-1 autocorrelation of `x` (0 where it does not vary).
+fn lag_one(x: &[f64]) -> f64 {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let var: f64 = x.iter().map(|v| (v - mean).powi(2)).sum();
+    let cov: f64 = x.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum();
+    if var > 0.0 {
+        cov / var
+    } else {
+        0.0
+    }
+}
+
 /// The 95 % t-interval about `estimate`, the wider of two batch-means
-/// intervals: of the values `a` (time batches; the widest of them merged
-/// into 20, 10, 5 and 4 consecutive batches, so that swings of the flow
-/// that last several batches still show) and of `b` (pair groups); None
-/// with fewer than two values in both or a non-finite estimate.
+/// intervals: of the values `a` (time batches) and of `b` (pair groups);
+/// None with fewer than two values in both or a non-finite estimate. The
+/// time batches are merged into 10, 5 and 4 consecutive ones while their
+/// means stay correlated from one to the next (lag-1 autocorrelation above
+/// 2/sqrt(batches); a negative one only makes the interval wider than it
+/// need be): swings of the flow that last several batches make
+/// neighbouring batches alike, and batches are only independent when they
+/// outlast the swings.
 fn wider_interval(estimate: f64, a: &[f64], b: &[f64]) -> Option<[f64; 2]> {
     let half_width = |x: &[f64]| standard_error(x).map(|(se, n)| t95(n - 1) * se);
-    let time = [1, 2, 4, 5]
-        .iter()
-        .filter_map(|&m| {
-            let merged: Vec<f64> = a
-                .chunks_exact(m)
-                .map(|c| c.iter().sum::<f64>() / m as f64)
-                .collect();
-            half_width(&merged)
-        })
-        .reduce(f64::max);
+    let mut time = None;
+    for m in [1, 2, 4, 5] {
+        let merged: Vec<f64> = a
+            .chunks_exact(m)
+            .map(|c| c.iter().sum::<f64>() / m as f64)
+            .collect();
+        if merged.len() < 2 {
+            break;
+        }
+        time = half_width(&merged);
+        if lag_one(&merged) < 2.0 / (merged.len() as f64).sqrt() {
+            break;
+        }
+    }
     let half = match (time, half_width(b)) {
         (Some(a), Some(b)) => a.max(b),
         (Some(h), None) | (None, Some(h)) => h,
@@ -634,10 +654,10 @@ pub fn summary(r: &RunResult) -> Option<Value> {
              the counted kernel, as for the shell numbers below, which sees contacts that come in bursts); g_contact = shell pairs \
              R <= r < R (1 + {f}) over those of a uniform distribution (pairs x shell volume / V, per sample), \
              mean_abs_radial_velocity_m_s = <|w_r|> of those pairs, kinematic_gamma_m3_s = 2 pi R^2 <|w_r|> g \
-             (spherical formulation); their 95 % intervals are t-intervals of batch means, the widest of {TIME_BATCHES} \
-             batches in time (and of those merged into 10, 5 and 4 consecutive ones, for slow swings of the flow) and \
-             {PAIR_GROUPS} groups of pairs (by the sum of the two ids modulo {PAIR_GROUPS}); swings longer than a quarter \
-             of the window are not seen: compare longer windows or seeds; \
+             (spherical formulation); their 95 % intervals are t-intervals of batch means, the wider of {TIME_BATCHES} \
+             batches in time (merged into 10, 5 or 4 consecutive ones while their lag-1 autocorrelation exceeds \
+             2/sqrt(batches): slow swings of the flow) and {PAIR_GROUPS} groups of pairs (by the sum of the two ids modulo \
+             {PAIR_GROUPS}); swings as long as a quarter of the window or more are not seen: compare longer windows or seeds; \
              Saffman-Turner (8 pi/15)^1/2 R^3 (eps/nu)^1/2 at {eps_source}; kinetic theory pi R^2 4 sigma/pi^1/2 at \
              the motion's per-component velocity std sigma = {sigma:e} m/s; rate_at_case_density_per_m3_s = \
              n1 n2 Gamma (n^2/2 Gamma for like sizes) at number_density_per_m3 ({}), split by the classes' counts; \
@@ -685,16 +705,23 @@ mod tests {
     #[test]
     fn slow_swings_widen_the_batch_interval() {
         // Twenty batches in four runs of five alike (a swing lasting a
-        // quarter of the window): the 20-batch interval would be +-0.24; the
-        // four merged batches 1, 2, 1, 2 give +-t_3 0.289 = +-0.918.
+        // quarter of the window): lag-1 autocorrelation 0.65 at 20 batches
+        // (above 2/sqrt(20)), 0.375 at 10 (under 2/sqrt(10)), so the ten
+        // means 1, 1, 1.5, 2, 2, ..., +-t_9 sd/10^1/2.
         let a: Vec<f64> = (0..20)
             .map(|b| if (b / 5) % 2 == 0 { 1.0 } else { 2.0 })
             .collect();
+        assert!((lag_one(&a) - 0.65).abs() < 1e-12);
         let [lo, hi] = wider_interval(1.5, &a, &[]).unwrap();
-        let want = 3.182 * (1.0f64 / 3.0).sqrt() / 2.0;
-        assert!(((hi - lo) / 2.0 - want).abs() < 1e-3, "{lo} {hi}");
-        // Alternating batches (no slow swing): merging only averages them
-        // out, and the 20-batch interval stands.
+        let ten = [1.0, 1.0, 1.5, 2.0, 2.0, 1.0, 1.0, 1.5, 2.0, 2.0];
+        assert!((lag_one(&ten) - 0.375).abs() < 1e-12);
+        let (se, n) = standard_error(&ten).unwrap();
+        assert_eq!(n, 10);
+        assert!(((hi - lo) / 2.0 - 2.262 * se).abs() < 1e-9, "{lo} {hi}");
+        let (se20, _) = standard_error(&a).unwrap();
+        assert!(2.262 * se > 1.4 * 2.093 * se20);
+        // Alternating batches (no slow swing; lag-1 -0.95, which merging
+        // would average away): the 20-batch interval stands.
         let a: Vec<f64> = (0..20)
             .map(|b| if b % 2 == 0 { 1.0 } else { 2.0 })
             .collect();
