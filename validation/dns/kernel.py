@@ -30,7 +30,7 @@ def pm(v, ci, scale=1.0, digits=3):
 print(f"# Collision kernel of ghost particles: kernel-{grid} (validation/dns/kernel.sh)\n")
 print("kernel-N: grid N^3 at k_max eta = 1 and d = 100 um; -dD: another diameter D (m); -kK: k_max eta = K.\n")
 print("Baseline gas; particles of one size d = R; 95 % intervals in brackets (counted: exact Poisson; "
-      "g, <|w_r|>, kinematic and the counted kernel's second interval: t-intervals of batch means, the wider of 20 time batches and 20 pair groups). "
+      "g, <|w_r|>, kinematic and the counted kernel's second interval: t-intervals of batch means, the wider of 20 time batches (merged into 10, 5 or 4 while their means stay correlated; tables made before cb7d85f: 20 batches only) and 20 pair groups). "
       "Saffman-Turner at the field's own dissipation (dns) or the case's (correlated).\n")
 print("| run | St = tau_p/tau_eta | R/eta | Re_lambda | contacts | Gamma/Gamma_ST counted | Gamma/Gamma_ST kinematic "
       "| counted, batch-means interval | kinematic/counted | g(R) | <abs(w_r)> / (R/tau_eta) | wall s |")
