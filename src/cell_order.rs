@@ -60,7 +60,7 @@ impl Simulation {
         if sort == Sort::MidStep {
             let scratch = &mut self.sort_scratch.scalars;
             gather(&mut self.tau, order, scratch);
-            gather(self.search.extents_mut(), order, scratch);
+            self.search.follow_sort(order, &mut self.sort_scratch);
             if !self.target.is_empty() {
                 permute_in_place(&mut self.target, order);
             }

@@ -356,21 +356,22 @@ impl Simulation {
         // Only where neighbours move alike can relative extents be smaller:
         // under independent velocities the pass would be wasted (it was a
         // quarter of a langevin step).
-        let shared = self.fluid.shared_flow().filter(|_| current > 0);
-        let flow = shared.map(|(gradient_bound, frame_acceleration)| SharedFlow {
-            gradient_bound,
-            seen: &self.particles.us,
-            tau: &self.tau,
-            frame_acceleration,
-        });
-        let mut relative = false;
-        if let Some(flow) = &flow {
-            relative =
-                self.search
-                    .relative_extents(&self.paths, &self.particles.diameter, flow, dt);
-            if relative && self.search.needed_reach(&self.particles.diameter) >= absolute {
+        if let Some((gradient_bound, frame_acceleration)) =
+            self.fluid.shared_flow().filter(|_| current > 0)
+        {
+            let flow = SharedFlow {
+                gradient_bound,
+                seen: &self.particles.us,
+                tau: &self.tau,
+                frame_acceleration,
+            };
+            let diameter = &self.particles.diameter;
+            if self
+                .search
+                .relative_extents(&self.paths, diameter, &flow, dt)
+                && self.search.needed_reach(diameter) >= absolute
+            {
                 self.search.absolute_extents(&self.paths);
-                relative = false;
             }
         }
         let n = self.cells_for_extents(current)?;
@@ -378,23 +379,8 @@ impl Simulation {
         // in storage order; otherwise (the first step, a restart, a change of
         // cell size) storage is sorted into the order of a new grid here.
         if current != n {
+            // The extents and references follow their particles.
             self.sort_storage(n, Sort::MidStep);
-            if relative {
-                // The sort moved the particles but not the references: measure
-                // again (the same extents, the common offset summed in the new
-                // order). They do not depend on the cells, so the grid still
-                // fits them (those wider than half a cell go to the wide pass).
-                let (gradient_bound, frame_acceleration) = shared.expect("relative extents");
-                let flow = SharedFlow {
-                    gradient_bound,
-                    seen: &self.particles.us,
-                    tau: &self.tau,
-                    frame_acceleration,
-                };
-                self.search
-                    .relative_extents(&self.paths, &self.particles.diameter, &flow, dt);
-                self.search.needed_reach(&self.particles.diameter);
-            }
         }
         Ok(())
     }

@@ -10,8 +10,9 @@ use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::curved_contact::{first_contact, Mover};
 use crate::collision::detection::within_reach;
 use crate::fluid::path::Path;
+use crate::particles::PermuteScratch;
 use crate::periodic::{nearest_image, PeriodicBox, Vec3};
-use crate::storage::PASS_CHUNK;
+use crate::storage::{gather, PASS_CHUNK};
 use rayon::prelude::*;
 use wide::{f32x4, CmpLe};
 
@@ -154,6 +155,8 @@ pub struct PairSearch {
     reference: Vec<Vec3>,
     /// lambda of the step, while the extents are relative to the references.
     relative: Option<f64>,
+    /// Per chunk of particles, the sum of their departures from the flow.
+    departures: Vec<Vec3>,
     d_max: f64,
     ext_max: f64,
     /// The reach the cells were last sized for (`cell_reach`), m.
@@ -538,12 +541,12 @@ impl PairSearch {
         // from the flow (settling or the frame's acceleration, alike for one
         // size), summed by fixed chunks in order, so the same for any
         // thread count.
-        let sums: Vec<Vec3> = paths
+        paths
             .par_chunks(PASS_CHUNK)
             .zip(self.reference.par_chunks(PASS_CHUNK))
             .map(|(p, r)| p.iter().zip(r).map(|(p, r)| p.off0 + p.disp - r).sum())
-            .collect();
-        let common = sums.iter().sum::<Vec3>() / n.max(1) as f64;
+            .collect_into_vec(&mut self.departures);
+        let common = self.departures.iter().sum::<Vec3>() / n.max(1) as f64;
         let scale = 1.0 / (1.0 - lambda);
         self.extent
             .par_chunks_mut(PASS_CHUNK)
@@ -558,6 +561,16 @@ impl PairSearch {
             });
         self.relative = Some(lambda);
         true
+    }
+
+    /// Storage was re-sorted mid-step into `order` (`CellGrid::order`): each
+    /// particle's extent, and its reference where the extents are relative,
+    /// follow it unchanged (neither depends on the cells).
+    pub fn follow_sort(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+        gather(&mut self.extent, order, &mut scratch.scalars);
+        if self.relative.is_some() {
+            gather(&mut self.reference, order, &mut scratch.vectors);
+        }
     }
 
     /// Puts back absolute extents (distance from the start-of-step position).
