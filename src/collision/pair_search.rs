@@ -205,6 +205,13 @@ fn relative_extent(path: &Path, d: Vec3, dt: f64) -> f64 {
     start.norm().max(end.norm()) + path.bow
 }
 
+/// Layers of cells of edge `h` around a particle of reach `reach` (radius
+/// plus extent) that hold every partner it can touch, whose reach is at
+/// most `largest`.
+fn layers_around(reach: f64, largest: f64, h: f64) -> usize {
+    ((reach + largest) / h).ceil().max(1.0) as usize
+}
+
 /// Cells per edge for `n` particles at a contact reach the box allows.
 pub fn cells_for_count(n: usize) -> usize {
     ((CELLS_PER_PARTICLE * n as f64).cbrt().floor() as usize).max(1)
@@ -490,8 +497,7 @@ impl PairSearch {
                 let from = (k * per_chunk).min(wide.len());
                 let to = ((k + 1) * per_chunk).min(wide.len());
                 for &a in &wide[from..to] {
-                    let reach = 0.5 * diameter[a] + self.extent[a] + largest;
-                    let layers = (reach / h).ceil().max(1.0) as usize;
+                    let layers = layers_around(0.5 * diameter[a] + self.extent[a], largest, h);
                     grid.for_each_entry_near(grid.coords_of(a), layers, |b| {
                         if b != a && !(is_wide[b] && b < a) && reaches.near_pair(a, b, edge) {
                             test(a, b, bx.min_image(&pos[a], &pos[b]), out);
@@ -614,9 +620,9 @@ impl PairSearch {
         queue: &mut ContactQueue,
     ) {
         let ma = motion.mover(a, &paths[a]);
-        let ext_a = self.extent[a];
-        let reach = ext_a + self.ext_max + 0.5 * (diameter[a] + self.d_max);
-        let layers = (reach / grid.cell_edge()).ceil().max(1.0) as usize;
+        let largest = 0.5 * self.d_max + self.ext_max;
+        let own = 0.5 * diameter[a] + self.extent[a];
+        let layers = layers_around(own, largest, grid.cell_edge());
         let reaches = &self.reaches;
         let edge = bx.edge as f32;
         // Storage is in the grid's cell order (the step sorts it before the
