@@ -1333,6 +1333,12 @@ pub fn pool_rate(counts: &[u64], exposures: &[f64]) -> Option<Pooled> {
     Some((rate, widened_ci95(rate, ci, phi, counts.len())))
 }
 
+/// A pooled estimate's 95 % half-width over its value (infinite where there
+/// is none).
+fn relative_half_width_of(pooled: Option<Pooled>) -> f64 {
+    pooled.map_or(f64::INFINITY, |(v, [lo, hi])| (hi - lo) / (2.0 * v))
+}
+
 /// The exposures of `runs` for a frequency per box volume and simulated
 /// time, m^3 s (1 each where a run does not say: counts per run).
 fn volume_time(runs: &[&Row]) -> Vec<f64> {
@@ -1432,9 +1438,9 @@ pub fn needed_cases(sweep: &Sweep, rows: &[Row]) -> Vec<bool> {
             // The spread between seeds shows only with two runs or more: a
             // point is done with at least two, its f_c interval widened where
             // they scatter more than counting noise (field realisations).
-            let phi = dispersion(&counts, &volume_time(&runs)).filter(|&p| overdispersed(p, n));
-            let reached = pool_rate(&counts, &volume_time(&runs))
-                .map_or(f64::INFINITY, |(v, [lo, hi])| (hi - lo) / (2.0 * v));
+            let exposures = volume_time(&runs);
+            let phi = dispersion(&counts, &exposures).filter(|&p| overdispersed(p, n));
+            let reached = relative_half_width_of(pool_rate(&counts, &exposures));
             if n >= 2 && reached <= target {
                 break;
             }
@@ -1633,7 +1639,7 @@ fn short_of_target(
     runs: usize,
 ) -> Option<String> {
     let (target, max) = (sweep.spec.target_relative_ci?, sweep.spec.max_replicates?);
-    let reached = f_c.map_or(f64::INFINITY, |(v, [lo, hi])| (hi - lo) / (2.0 * v));
+    let reached = relative_half_width_of(f_c);
     (runs >= max as usize && reached > target).then(|| {
         format!(
             "max_replicates = {max} reached with f_c known to +-{:.1} % (95 %), not the +-{:.1} % of \
