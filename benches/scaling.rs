@@ -182,10 +182,11 @@ fn medians(runs: usize, f: impl Fn() -> Measure) -> Medians {
 
 /// The wall time, s, of the libm and random work alone that the baseline's
 /// fluid model asks of every particle-step, at N = 1e5 over 100 steps on
-/// `threads` threads: three normal draws from the particle's own stream and,
-/// four particles at a time (`lanes`) or one at a time with libm, the
+/// `threads` threads: three normal draws of the particle's own key, the
 /// relaxation time (Schiller-Naumann x^0.687) and the e^x - 1 of the exact
-/// response, reading and writing one f64 per particle (a lower bound on the
+/// response, four particles at a time as the step does them (`lanes`:
+/// `Streams::normals3` and the four-lane arithmetic) or as it did before
+/// (a generator per particle, ziggurat draws, libm one particle at a time), reading and writing one f64 per particle (a lower bound on the
 /// fluid stage with these generators and this arithmetic). Median of `runs`.
 fn fluid_floor(threads: usize, runs: usize, lanes: bool) -> f64 {
     const N: usize = 100_000;
@@ -206,11 +207,20 @@ fn fluid_floor(threads: usize, runs: usize, lanes: bool) -> f64 {
                 .enumerate()
                 .for_each(|(c, (out, slip))| {
                     for (k, (o, w)) in out.chunks_mut(4).zip(slip.chunks(4)).enumerate() {
-                        let mut xi = [0.0; 4];
-                        for (j, x) in xi.iter_mut().enumerate().take(o.len()) {
-                            let mut rng = streams.get((c * 1024 + 4 * k + j) as u64);
-                            *x = (0..3).map(|_| rng.sample::<f64, _>(StandardNormal)).sum();
-                        }
+                        let first = (c * 1024 + 4 * k) as u64;
+                        let xi = if lanes {
+                            let [x, y, z] =
+                                streams.normals3(std::array::from_fn(|j| first + j as u64));
+                            (x + y + z).to_array()
+                        } else {
+                            // A generator per particle and three ziggurat draws.
+                            let mut xi = [0.0; 4];
+                            for (j, x) in xi.iter_mut().enumerate().take(o.len()) {
+                                let mut rng = streams.get(first + j as u64);
+                                *x = (0..3).map(|_| rng.sample::<f64, _>(StandardNormal)).sum();
+                            }
+                            xi
+                        };
                         // The last result enters at 1e-300 of itself so that
                         // nothing is hoisted out of the steps.
                         let w = f64x4::from(std::array::from_fn(|j| {
@@ -307,7 +317,8 @@ fn main() {
     let outside = wall - base.stepping;
     println!(
         "  floor: the fluid model's draws, relaxation times and e^x - 1 alone take {floor:.3} s \
-         ({floor_libm:.3} s with libm's pow and expm1 a particle at a time); with the serial \
+         ({floor_libm:.3} s with a generator and ziggurat draws per particle and libm's pow and \
+         expm1 a particle at a time); with the serial \
          contacts ({contacts:.3} s) and the time outside the step ({outside:.3} s) that is {:.3} s \
          before any pair search, sort or end positions",
         floor + contacts + outside

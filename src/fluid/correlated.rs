@@ -16,15 +16,14 @@
 
 use crate::fluid::box_acceleration::BoxAcceleration;
 use crate::fluid::{seen_in_field, Drag, MergedParticle, ParticleView};
-use crate::lanes::ROUND;
+use crate::lanes::sin_cos_turns;
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
-use bytemuck::cast;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
-use wide::{f64x4, u64x4};
+use wide::f64x4;
 
 /// Integer wavevectors, one of each +-n pair, shell by shell.
 pub const DIRECTIONS: [[i32; 3]; 13] = [
@@ -247,58 +246,6 @@ impl CorrelatedField {
         f.s_lanes = f.s.map(|s| [0, 1, 2].map(|i| f64x4::splat(s[i])));
         f
     }
-}
-
-/// sin and cos of 2 pi t, to within 6e-16 (a few ulp) for t in [0, 1), the
-/// box fractions of wrapped positions, four lanes at a time: reduced to the
-/// nearest quarter turn, where |2 pi r| <= pi/4, and Taylor polynomials to
-/// z^15 and z^16, whose truncation is below 1e-16 there. Cheaper than libm's
-/// sincos, which was a tenth of a correlated step; the last bits differ
-/// from libm's. Lanes are independent: a lane's result does not depend on
-/// the others.
-#[inline(always)]
-fn sin_cos_turns(t: f64x4) -> (f64x4, f64x4) {
-    // The nearest quarter turn q, held in the low bits of `shifted`.
-    let shifted = f64x4::splat(4.0) * t + f64x4::splat(ROUND);
-    let q = shifted - f64x4::splat(ROUND);
-    let z = (t - f64x4::splat(0.25) * q) * f64x4::splat(std::f64::consts::TAU);
-    let z2 = z * z;
-    let mut s = f64x4::splat(-1.0 / 1_307_674_368_000.0);
-    for k in [
-        6_227_020_800.0,
-        -39_916_800.0,
-        362_880.0,
-        -5040.0,
-        120.0,
-        -6.0,
-        1.0,
-    ] {
-        s = s * z2 + f64x4::splat(1.0 / k);
-    }
-    let s = z * s;
-    let mut c = f64x4::splat(1.0 / 20_922_789_888_000.0);
-    for k in [
-        -87_178_291_200.0,
-        479_001_600.0,
-        -3_628_800.0,
-        40_320.0,
-        -720.0,
-        24.0,
-        -2.0,
-        1.0,
-    ] {
-        c = c * z2 + f64x4::splat(1.0 / k);
-    }
-    // Quadrant q mod 4 from the low bits: 0 (s, c), 1 (c, -s), 2 (-s, -c), 3 (-c, s).
-    let qbits: u64x4 = cast(shifted);
-    let odd: f64x4 = cast((qbits & u64x4::splat(1)).cmp_eq(u64x4::splat(1)));
-    let (sin, cos) = (odd.blend(c, s), odd.blend(s, c));
-    let sin_sign = (qbits & u64x4::splat(2)) << 62;
-    let cos_sign = ((qbits ^ (qbits >> 1)) & u64x4::splat(1)) << 63;
-    (
-        cast(cast::<_, u64x4>(sin) ^ sin_sign),
-        cast(cast::<_, u64x4>(cos) ^ cos_sign),
-    )
 }
 
 /// Four positions as three lanes of coordinates.
@@ -627,28 +574,6 @@ mod tests {
             .iter()
             .map(|&n| (n, SHELL_VARIANCE[(length_sq(n) - 1) as usize]))
             .collect()
-    }
-
-    #[test]
-    fn sin_cos_turns_is_libm_to_a_few_ulp() {
-        let mut rng = crate::rng::stream(5, crate::rng::Purpose::Placement, 0, 0);
-        let mut worst: f64 = 0.0;
-        for k in 0..200_000 {
-            // Eighth-turn points exactly, then box fractions (positions are
-            // wrapped into the box). libm sees the argument rounded to
-            // within half an ulp of pi, 2.2e-16, after the exact reduction
-            // to the nearest whole turn.
-            let t = if k < 16 {
-                k as f64 / 16.0
-            } else {
-                rng.gen_range(0.0..1.0)
-            };
-            let (s, c) = sin_cos_turns(f64x4::splat(t));
-            let (s, c) = (s.as_array_ref()[0], c.as_array_ref()[0]);
-            let (ls, lc) = (std::f64::consts::TAU * (t - t.round())).sin_cos();
-            worst = worst.max((s - ls).abs()).max((c - lc).abs());
-        }
-        assert!(worst < 6e-16, "{worst}");
     }
 
     #[test]

@@ -54,7 +54,8 @@ impl Langevin {
         let drag = self.drag;
         let streams = Streams::new(self.seed, Purpose::FluidVelocity, step);
         // In chunks that stay in L1, the draws first and then the relaxation
-        // times (the slip parked in `tau`), four particles at a time.
+        // times (the slip parked in `tau`), four particles at a time; the
+        // normals of (seed, step, id) in four-lane batches (rng::Streams::normals3).
         const CHUNK: usize = 512;
         us.par_chunks_mut(CHUNK)
             .zip(tau.par_chunks_mut(CHUNK))
@@ -64,11 +65,15 @@ impl Langevin {
                     .zip(p.diameter.par_chunks(CHUNK)),
             )
             .for_each(|((us, tau), ((vel, id), d))| {
-                for (((us, slip), &v), &id) in us.iter_mut().zip(tau.iter_mut()).zip(vel).zip(id) {
-                    let mut rng = streams.get(id as u64);
-                    *us = *us * r + normal3(&mut rng) * noise;
-                    *slip = (*us - v).norm();
-                }
+                for_each_four(us.len(), |first, count, at| {
+                    let [x, y, z] = streams
+                        .normals3(at.map(|j| id[j] as u64))
+                        .map(|l| l.to_array());
+                    for (j, k) in (first..first + count).enumerate() {
+                        us[k] = us[k] * r + Vec3::new(x[j], y[j], z[j]) * noise;
+                        tau[k] = (us[k] - vel[k]).norm();
+                    }
+                });
                 for_each_four(tau.len(), |first, count, at| {
                     let slip = f64x4::from(at.map(|j| tau[j]));
                     let t = drag.taus(f64x4::from(at.map(|j| d[j])), slip).to_array();

@@ -1,12 +1,11 @@
 //! Particle response to the gas: slip correction, drag correction, relaxation
 //! time and Stokes numbers (docs/model.md section 3).
 
-use crate::lanes::{exp_m1_reduced, times_power_of_two, ROUND};
+use crate::lanes::{exp_m1_reduced, log_parts, times_power_of_two, ROUND};
 use crate::physics::gas::Gas;
 use crate::physics::turbulence::Turbulence;
-use bytemuck::cast;
 use serde::Serialize;
-use wide::{f64x4, u64x4, CmpGt};
+use wide::{f64x4, CmpGt};
 
 /// Cunningham slip correction C_c = 1 + Kn (1.257 + 0.4 exp(-1.1/Kn)), Kn = 2 lambda / d.
 pub fn cunningham(diameter_m: f64, mean_free_path_m: f64) -> f64 {
@@ -68,25 +67,7 @@ pub fn relaxation_times(
 /// (0 gives 2^-703).
 #[inline(always)]
 fn pow_0687(x: f64x4) -> f64x4 {
-    let bits: u64x4 = cast(x);
-    // Exponent: the biased exponent under the bits of 2^52, then unbiased.
-    let two52: u64x4 = cast(f64x4::splat(4_503_599_627_370_496.0));
-    let e: f64x4 = cast((bits >> 52) | two52);
-    let mut e = e - f64x4::splat(4_503_599_627_370_496.0 + 1023.0);
-    let m: f64x4 =
-        cast((bits & u64x4::splat(0x000F_FFFF_FFFF_FFFF)) | u64x4::splat(0x3FF0_0000_0000_0000));
-    let big = m.cmp_gt(f64x4::splat(std::f64::consts::SQRT_2));
-    let m = big.blend(m * f64x4::splat(0.5), m);
-    e = big.blend(e + f64x4::ONE, e);
-    // ln m = 2 atanh s, s = (m - 1)/(m + 1), |s| <= 0.1716: terms to s^19
-    // leave less than 1e-17.
-    let s = (m - f64x4::ONE) / (m + f64x4::ONE);
-    let s2 = s * s;
-    let mut series = f64x4::splat(1.0 / 19.0);
-    for k in [17.0, 15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0] {
-        series = series * s2 + f64x4::splat(1.0 / k);
-    }
-    let ln_m = f64x4::splat(2.0) * s * series;
+    let (e, ln_m) = log_parts(x);
     // y = 0.687 log2 x as y_hi + y_lo: 0.687 split so that 0.687_hi e is
     // exact (20 bits times an 11-bit exponent), which keeps the rounding of
     // y (up to 27 at x = 1e-12) out of r.
