@@ -58,6 +58,32 @@ pub const FORWARD_NEIGHBOURS: [[isize; 3]; 13] = [
     [1, 1, 1],
 ];
 
+/// A run of storage slots `from..to` of a particle's half stencil and the
+/// image shift to add to their positions, m, also in single precision for
+/// the broad phase (converted once per row, not once per particle).
+#[derive(Debug, Clone, Copy)]
+pub struct SlotRange {
+    pub from: usize,
+    pub to: usize,
+    pub shift: Vec3,
+    pub shift_f32: [f32; 3],
+}
+
+impl SlotRange {
+    fn new(from: usize, to: usize, shift: Vec3) -> SlotRange {
+        SlotRange {
+            from,
+            to,
+            shift,
+            shift_f32: single(shift),
+        }
+    }
+}
+
+fn single(v: Vec3) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
 #[derive(Debug, Default)]
 pub struct CellGrid {
     /// Cells per box edge.
@@ -221,11 +247,7 @@ impl CellGrid {
     /// cells are empty, and a branch on each would cost more than the few
     /// loads. Needs at least 3 cells per edge.
     #[inline(always)]
-    pub fn for_each_half_stencil_in_row(
-        &self,
-        row: usize,
-        mut f: impl FnMut(usize, &[(usize, usize, Vec3)]),
-    ) {
+    pub fn for_each_half_stencil_in_row(&self, row: usize, mut f: impl FnMut(usize, &[SlotRange])) {
         debug_assert!(self.n >= 3);
         let n = self.n;
         let edge = self.h * n as f64;
@@ -247,8 +269,9 @@ impl CellGrid {
         });
         let own = row * n;
         let start = |c: usize| self.start[c] as usize;
-        let mut ranges = [(0, 0, Vec3::zeros()); 10];
+        let mut ranges = [SlotRange::new(0, 0, Vec3::zeros()); 10];
         let shifts = rows.map(|(_, sx, sy)| Vec3::new(sx, sy, 0.0));
+        let shifts_f32 = shifts.map(single);
         for a in start(own)..start(own + n) {
             let z = self.cell_of[a] as usize - own;
             if 0 < z && z + 1 < n {
@@ -256,10 +279,20 @@ impl CellGrid {
                 // fixed count the loops over them can be unrolled for.
                 let forward = |k: usize| {
                     let base = rows[k].0 + z;
-                    (start(base - 1), start(base + 2), shifts[k])
+                    SlotRange {
+                        from: start(base - 1),
+                        to: start(base + 2),
+                        shift: shifts[k],
+                        shift_f32: shifts_f32[k],
+                    }
                 };
                 let ranges = [
-                    (a + 1, start(own + z + 2), Vec3::zeros()),
+                    SlotRange {
+                        from: a + 1,
+                        to: start(own + z + 2),
+                        shift: Vec3::zeros(),
+                        shift_f32: [0.0; 3],
+                    },
                     forward(0),
                     forward(1),
                     forward(2),
@@ -270,7 +303,7 @@ impl CellGrid {
             }
             let mut len = 0;
             let mut push = |from: usize, to: usize, shift: Vec3| {
-                ranges[len] = (from, to, shift);
+                ranges[len] = SlotRange::new(from, to, shift);
                 len += 1;
             };
             // At a row's end (z is 0 or n - 1): the own row's rest of this
@@ -420,7 +453,10 @@ mod tests {
         let mut found = std::collections::HashMap::new();
         for row in 0..g.row_count() {
             g.for_each_half_stencil_in_row(row, |a, ranges| {
-                for &(from, to, shift) in ranges {
+                for &SlotRange {
+                    from, to, shift, ..
+                } in ranges
+                {
                     for b in from..to {
                         let (i, j) = (g.items[a], g.items[b]);
                         // The shifted position is the minimum image (cells are 0.25 wide).

@@ -453,9 +453,9 @@ impl PairSearch {
                     grid.for_each_half_stencil_in_row(row, |a, ranges| {
                         let [xa0, xa1, xa2, ra] = reaches.near[a];
                         let xa = [xa0, xa1, xa2];
-                        for &(from, to, shift) in ranges {
-                            let s = shift.map(|c| c as f32);
-                            let x = [xa[0] - s.x, xa[1] - s.y, xa[2] - s.z];
+                        for r in ranges {
+                            let (from, to, shift, s) = (r.from, r.to, r.shift, r.shift_f32);
+                            let x = [xa[0] - s[0], xa[1] - s[1], xa[2] - s[2]];
                             // At least one pass, so that an empty range costs no branch.
                             let mut base = from;
                             loop {
