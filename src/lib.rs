@@ -20,7 +20,8 @@
 //! - [`output`]: the run directory and ParaView files.
 //! - [`study`]: sweeps, growth stories, figures.
 //! - [`commands`]: the work of `run`, `turbulence` and `sweep` without their
-//!   printing, shared by `main.rs` and the Python package (`python/`).
+//!   printing, shared by `main.rs` and the Python package (`python/`), and
+//!   [`cpu`], the processor check both make before anything else.
 //! - `main.rs`: the command line, on top of everything.
 //!
 //! # A step
@@ -37,6 +38,7 @@
 pub mod cell_order;
 pub mod collision;
 pub mod commands;
+pub mod cpu;
 pub mod events;
 pub mod fluid;
 pub mod input;

@@ -201,6 +201,10 @@ macro_rules! say {
 }
 
 fn main() -> ExitCode {
+    if let Err(e) = sootpath::cpu::check() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {

@@ -326,6 +326,7 @@ fn read_table<'py>(
 
 #[pymodule]
 fn _sootpath(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    sootpath::cpu::check().map_err(pyo3::exceptions::PyImportError::new_err)?;
     m.add("SootpathError", m.py().get_type::<SootpathError>())?;
     m.add("VERSION", sootpath::VERSION)?;
     m.add_function(wrap_pyfunction!(to_toml_text, m)?)?;
