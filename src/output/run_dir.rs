@@ -831,7 +831,9 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
     let sim = &r.sim;
     let c = &sim.counts;
     let volume = r.case.domain.edge_m.powi(3);
-    let t_end = sim.time;
+    // The end time as the time series writes its last row (step * dt in
+    // decimal), so that the two agree to the bit.
+    let t_end = decimal_multiple(sim.step, sim.settings.dt, 0);
     let per_volume_time = |n: u64| n as f64 / (volume * t_end);
     let n0 = r.initial_diameters.len();
     let per_particle_time = |n: u64| n as f64 / (n0 as f64 * t_end);
