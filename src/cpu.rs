@@ -8,14 +8,20 @@
 pub fn check() -> Result<(), String> {
     let missing = missing_features();
     if missing.is_empty() {
-        return Ok(());
+        Ok(())
+    } else {
+        Err(refusal(&missing))
     }
-    Err(format!(
+}
+
+/// What a processor lacking `missing` is told.
+fn refusal(missing: &[&str]) -> String {
+    format!(
         "this sootpath was built for x86-64-v3 (the repository's .cargo/config.toml), but this \
          processor lacks {}: rebuild for any x86-64 with RUSTFLAGS=\"-C target-cpu=x86-64\" \
          cargo build --release (the results are the same to the bit)",
         missing.join(", ")
-    ))
+    )
 }
 
 /// The instruction sets the build was compiled for that the processor lacks,
@@ -47,8 +53,20 @@ fn missing_features() -> Vec<&'static str> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn the_processor_that_runs_the_tests_runs_the_build() {
-        assert_eq!(super::check(), Ok(()));
+        assert_eq!(check(), Ok(()));
+    }
+
+    #[test]
+    fn a_refusal_names_what_is_missing_and_the_rebuild() {
+        let m = refusal(&["AVX2", "FMA"]);
+        assert!(m.contains("lacks AVX2, FMA"), "{m}");
+        assert!(
+            m.contains("RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release"),
+            "{m}"
+        );
     }
 }
