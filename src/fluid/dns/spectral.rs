@@ -203,6 +203,39 @@ impl Solver {
             });
     }
 
+    /// Makes the kz = 0 and kz = N/2 planes of `c` Hermitian in place:
+    /// slot (jy, jx) and its partner (-jy, -jx) become the conjugates of
+    /// their mean (u_k + conj u_-k)/2, a self-partnered slot real. The real
+    /// field of the inverse transform is what these planes' Hermitian part
+    /// gives; their anti-Hermitian part, (u_k - conj u_-k)/2, is no velocity
+    /// anywhere, and the fixed-power forcing (f = P/S u) would feed it
+    /// unseen: rounding seeds it, nothing nonlinear acts on it, and it grows
+    /// as exp(2 (P/S - nu k^2) t) until it holds most of S and the forcing of
+    /// the real flow fades (docs/dns.md section 3).
+    pub fn make_hermitian(grid: &Grid, c: &mut Spectral) {
+        let (n, m) = (grid.n, grid.m);
+        let planes: &[usize] = if n % 2 == 0 { &[0, n / 2] } else { &[0] };
+        for comp in c.iter_mut() {
+            for &kz in planes {
+                if kz >= m {
+                    continue;
+                }
+                for jy in 0..n {
+                    for jx in 0..n {
+                        let (py, px) = ((n - jy) % n, (n - jx) % n);
+                        let (i, p) = ((jy * m + kz) * n + jx, (py * m + kz) * n + px);
+                        if p < i {
+                            continue;
+                        }
+                        let mean = 0.5 * (comp[i] + comp[p].conj());
+                        comp[i] = mean;
+                        comp[p] = mean.conj();
+                    }
+                }
+            }
+        }
+    }
+
     /// Mean of |u|^2 / 2 over the box, m^2/s^2 (the turbulent kinetic energy k).
     pub fn energy(&mut self) -> f64 {
         let c = &self.u_hat;
@@ -279,6 +312,7 @@ impl Solver {
                 .zip(rhs[c].par_iter())
                 .for_each(|(u, r)| *u += r * (0.5 * dt));
         }
+        Solver::make_hermitian(grid, u_hat);
         self.time += dt;
     }
 

@@ -152,6 +152,74 @@ fn single_mode_is_advected_and_diffused_exactly() {
     );
 }
 
+/// The anti-Hermitian part of the kz = 0 and kz = N/2 planes, (u_k - conj
+/// u_-k)/2 summed as |.|^2 over the slots: no velocity on the grid.
+fn anti_hermitian(s: &Solver) -> f64 {
+    let g = &s.grid;
+    let mut sum = 0.0;
+    for c in &s.u_hat {
+        for kz in [0, g.n / 2] {
+            for jy in 0..g.n {
+                for jx in 0..g.n {
+                    let i = (jy * g.m + kz) * g.n + jx;
+                    let p = (((g.n - jy) % g.n) * g.m + kz) * g.n + (g.n - jx) % g.n;
+                    sum += (0.5 * (c[i] - c[p].conj())).norm_sqr();
+                }
+            }
+        }
+    }
+    sum
+}
+
+/// The fixed-power forcing, f = P/S u, would feed an anti-Hermitian part of
+/// the kz = 0 plane (invisible on the grid, untouched by the nonlinear term)
+/// at the rate 2 (P/S - nu k^2): seeded by rounding, it took over the 32^3
+/// field of the baseline gas about 11 s into a run on its 4.4 s spin-up,
+/// and the real flow decayed at the viscous rate of |n| = 1. A step
+/// leaves the planes Hermitian, so a seed is gone after one step and the
+/// real field feels it only through that step's forcing amplitude P/S (S
+/// held the seed's share too).
+#[test]
+fn forcing_feeds_no_anti_hermitian_part() {
+    let mut s = solver_of(16, 0.02, 0.0, |_, _, _| [0.0; 3]);
+    s.forcing = Forcing { power_m2_s3: 0.5 };
+    initial_field(&mut s, 1.0, 5);
+    let mut seeded = s.clone();
+    // A forced mode, |n| = 1 along x, and its partner on the kz = 0 plane.
+    let g = s.grid.clone();
+    let (i, p) = (1, g.n - 1);
+    let z = Complex64::new(3e-3, -2e-3);
+    seeded.u_hat[1][i] += z;
+    seeded.u_hat[1][p] -= z.conj();
+    assert!(anti_hermitian(&seeded) > 1e-6);
+    let mut u0: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.n.pow(3)]);
+    let mut u1 = u0.clone();
+    s.velocity_on_grid(&mut u0);
+    seeded.velocity_on_grid(&mut u1);
+    let seen = u0
+        .iter()
+        .zip(&u1)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    assert!(
+        seen < 1e-12,
+        "the seed is not invisible on the grid: {seen:e}"
+    );
+    for _ in 0..40 {
+        let dt = cfl_step(&mut s);
+        s.step(dt);
+        seeded.step(dt);
+        assert_eq!(anti_hermitian(&s), 0.0);
+        assert_eq!(anti_hermitian(&seeded), 0.0);
+    }
+    let diff = max_diff(&s.u_hat, &seeded.u_hat);
+    let size = s.u_hat[1].iter().map(|v| v.norm()).fold(0.0, f64::max);
+    assert!(
+        diff < 1e-4 * size,
+        "the invisible seed changed the real flow: {diff:e} of {size:e}"
+    );
+}
+
 /// A forced, nonlinear field stays divergence-free to rounding.
 #[test]
 fn divergence_stays_at_round_off() {
