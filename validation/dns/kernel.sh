@@ -10,7 +10,7 @@
 #   St 0.05-0.5.
 # Each run's summary.json goes to $DNS_WORK/kernel-N/<name>/; kernel.py
 # tabulates them into kernel-N.md (with --update next to this script).
-# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--gravity] [--dt S] [--start T] [--reuse]
+# Usage: validation/dns/kernel.sh [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST'] [--diameter D] [--kmax-eta K] [--gravity] [--dt S] [--start T] [--reuse] [--threads N]
 # (another --diameter than 1e-4 m or --kmax-eta than 1: dns only, results as
 # kernel-N-dD-kK, e.g. --grid 48 --kmax-eta 1.5 is the 32^3 box resolved finer; --reuse keeps
 # the runs whose summary.json is there; --gravity: gravity 9.81 m/s^2 on, dns
@@ -18,11 +18,12 @@
 # --dt S: another time step than 1e-3 s, results as kernel-N-...-dtS, a convergence check;
 # --start T: the kernel's window from T s (default 0.11) to --time; either not the default:
 # results as kernel-N-...-wT-END. Settling ghosts need a later, longer window: docs/dns.md section 7)
+# --threads N: each run's worker threads (default: all cores; results do not depend on it).
 # (--update also redraws kernel.svg from every kernel-N.json here).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-update="" reuse="" gravity="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1 dt=1e-3 t_start=0.11
+update="" reuse="" gravity="" grid=32 count=100000 t_end=0.55 only="" st_list="0.05 0.1 0.2 0.5 1 2" cor_st_list="0.05 0.1 0.2 0.5" diameter=1e-4 kmax=1 dt=1e-3 t_start=0.11 threads=()
 while [ $# -gt 0 ]; do
     case "$1" in
         --update) update=1; shift ;;
@@ -37,6 +38,7 @@ while [ $# -gt 0 ]; do
         --gravity) gravity=1; shift ;;
         --dt) dt="$2"; shift 2 ;;
         --start) t_start="$2"; shift 2 ;;
+        --threads) threads=(--threads "$2"); shift 2 ;;
         *) echo "usage: $0 [--update] [--grid N] [--count N] [--time T] [--only dns|correlated] [--st 'LIST']" >&2; exit 2 ;;
     esac
 done
@@ -63,7 +65,7 @@ run() {
     local name=$1; shift
     if [ -n "$reuse" ] && [ -f "$out/$name/summary.json" ]; then return; fi
     local t0=$(date +%s)
-    nice -n 10 "$bin" run "$base" --out "$out/$name" --force --quiet "${common[@]}" "$@" 2>"$out/$name.log" || {
+    nice -n 10 "$bin" run "$base" --out "$out/$name" --force --quiet ${threads[@]+"${threads[@]}"} "${common[@]}" "$@" 2>"$out/$name.log" || {
         echo "run $name failed:" >&2; cat "$out/$name.log" >&2; exit 1; }
     echo "$name: $(( $(date +%s) - t0 )) s" | tee -a "$out/times.txt"
 }
