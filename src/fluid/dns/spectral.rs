@@ -203,6 +203,35 @@ impl Solver {
             });
     }
 
+    /// Removes the divergent part k (k . c_k)/|k|^2 of every mode k != 0 of
+    /// `c` in place, and nothing else (the mean, k = 0, and the dealiased
+    /// modes stay as they are; `project` zeroes them).
+    pub fn remove_divergence(grid: &Grid, c: &mut Spectral) {
+        let (n, m) = (grid.n, grid.m);
+        let [cx, cy, cz] = c;
+        cx.par_chunks_mut(m * n)
+            .zip(cy.par_chunks_mut(m * n))
+            .zip(cz.par_chunks_mut(m * n))
+            .enumerate()
+            .for_each(|(jy, ((cx, cy), cz))| {
+                for kz in 0..m {
+                    for jx in 0..n {
+                        let i = kz * n + jx;
+                        let k = grid.wavevector(jy, kz, jx);
+                        let k2 = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]) as f64;
+                        if k2 == 0.0 {
+                            continue;
+                        }
+                        let (kx, ky, kzf) = (k[0] as f64, k[1] as f64, k[2] as f64);
+                        let div = (cx[i] * kx + cy[i] * ky + cz[i] * kzf) / k2;
+                        cx[i] -= div * kx;
+                        cy[i] -= div * ky;
+                        cz[i] -= div * kzf;
+                    }
+                }
+            });
+    }
+
     /// Makes the kz = 0 and kz = N/2 planes of `c` Hermitian in place:
     /// slot (jy, jx) and its partner (-jy, -jx) become the conjugates of
     /// their mean (u_k + conj u_-k)/2, a self-partnered slot real. The real
@@ -312,7 +341,12 @@ impl Solver {
                 .zip(rhs[c].par_iter())
                 .for_each(|(u, r)| *u += r * (0.5 * dt));
         }
+        // The forcing, f = P/S u, is added after the projection of N and so
+        // would feed a divergent part of u (rounding seeds it, nothing but
+        // viscosity acts on it: it grows as the anti-Hermitian part does,
+        // docs/dns.md section 3); u is projected after every step.
         Solver::make_hermitian(grid, u_hat);
+        Solver::remove_divergence(grid, u_hat);
         self.time += dt;
     }
 

@@ -220,6 +220,50 @@ fn forcing_feeds_no_anti_hermitian_part() {
     );
 }
 
+/// Largest |k.u_k|/|k| over the modes, m/s.
+fn max_divergence(s: &Solver) -> f64 {
+    let g = &s.grid;
+    let mut div = 0.0f64;
+    for jy in 0..g.n {
+        for kz in 0..g.m {
+            for jx in 0..g.n {
+                let k = g.wavevector(jy, kz, jx).map(|c| c as f64);
+                let i = (jy * g.m + kz) * g.n + jx;
+                let kn = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt().max(1.0);
+                let d = s.u_hat[0][i] * k[0] + s.u_hat[1][i] * k[1] + s.u_hat[2][i] * k[2];
+                div = div.max(d.norm() / kn);
+            }
+        }
+    }
+    div
+}
+
+/// The forcing is added after the projection of the nonlinear term, so it
+/// would feed a divergent part of u in the forced modes at 2 (P/S - nu k^2)
+/// (seeded by rounding, it ran away in a 32^3 run of the baseline gas some
+/// 13 s after its saved field); u is projected after every step, so a seed
+/// is gone after one.
+#[test]
+fn forcing_feeds_no_divergent_part() {
+    let mut s = solver_of(16, 0.02, 0.0, |_, _, _| [0.0; 3]);
+    s.forcing = Forcing { power_m2_s3: 0.5 };
+    initial_field(&mut s, 1.0, 7);
+    // A longitudinal seed in the forced mode |n| = 1 along x (kz = 0 plane,
+    // with its conjugate partner), u_x parallel to k.
+    let g = s.grid.clone();
+    let z = Complex64::new(3e-3, -2e-3);
+    s.u_hat[0][1] += z;
+    s.u_hat[0][g.n - 1] += z.conj();
+    assert!(max_divergence(&s) > 1e-3);
+    let size = s.u_hat[0].iter().map(|v| v.norm()).fold(0.0, f64::max);
+    for _ in 0..40 {
+        let dt = cfl_step(&mut s);
+        s.step(dt);
+        let div = max_divergence(&s);
+        assert!(div < 1e-14 * size, "divergence {div:e} of {size:e}");
+    }
+}
+
 /// A forced, nonlinear field stays divergence-free to rounding.
 #[test]
 fn divergence_stays_at_round_off() {
