@@ -203,6 +203,68 @@ impl Solver {
             });
     }
 
+    /// Removes the divergent part k (k . c_k)/|k|^2 of every mode k != 0 of
+    /// `c` in place, and nothing else (the mean, k = 0, and the dealiased
+    /// modes stay as they are; `project` zeroes them).
+    pub fn remove_divergence(grid: &Grid, c: &mut Spectral) {
+        let (n, m) = (grid.n, grid.m);
+        let [cx, cy, cz] = c;
+        cx.par_chunks_mut(m * n)
+            .zip(cy.par_chunks_mut(m * n))
+            .zip(cz.par_chunks_mut(m * n))
+            .enumerate()
+            .for_each(|(jy, ((cx, cy), cz))| {
+                for kz in 0..m {
+                    for jx in 0..n {
+                        let i = kz * n + jx;
+                        let k = grid.wavevector(jy, kz, jx);
+                        let k2 = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]) as f64;
+                        if k2 == 0.0 {
+                            continue;
+                        }
+                        let (kx, ky, kzf) = (k[0] as f64, k[1] as f64, k[2] as f64);
+                        let div = (cx[i] * kx + cy[i] * ky + cz[i] * kzf) / k2;
+                        cx[i] -= div * kx;
+                        cy[i] -= div * ky;
+                        cz[i] -= div * kzf;
+                    }
+                }
+            });
+    }
+
+    /// Makes the kz = 0 and kz = N/2 planes of `c` Hermitian in place:
+    /// slot (jy, jx) and its partner (-jy, -jx) become the conjugates of
+    /// their mean (u_k + conj u_-k)/2, a self-partnered slot real. The real
+    /// field of the inverse transform is what these planes' Hermitian part
+    /// gives; their anti-Hermitian part, (u_k - conj u_-k)/2, is no velocity
+    /// anywhere, and the fixed-power forcing (f = P/S u) would feed it
+    /// unseen: rounding seeds it, nothing nonlinear acts on it, and it grows
+    /// as exp(2 (P/S - nu k^2) t) until it holds most of S and the forcing of
+    /// the real flow fades (docs/dns.md section 3).
+    pub fn make_hermitian(grid: &Grid, c: &mut Spectral) {
+        let (n, m) = (grid.n, grid.m);
+        let planes: &[usize] = if n % 2 == 0 { &[0, n / 2] } else { &[0] };
+        for comp in c.iter_mut() {
+            for &kz in planes {
+                if kz >= m {
+                    continue;
+                }
+                for jy in 0..n {
+                    for jx in 0..n {
+                        let (py, px) = ((n - jy) % n, (n - jx) % n);
+                        let (i, p) = ((jy * m + kz) * n + jx, (py * m + kz) * n + px);
+                        if p < i {
+                            continue;
+                        }
+                        let mean = 0.5 * (comp[i] + comp[p].conj());
+                        comp[i] = mean;
+                        comp[p] = mean.conj();
+                    }
+                }
+            }
+        }
+    }
+
     /// Mean of |u|^2 / 2 over the box, m^2/s^2 (the turbulent kinetic energy k).
     pub fn energy(&mut self) -> f64 {
         let c = &self.u_hat;
@@ -279,6 +341,12 @@ impl Solver {
                 .zip(rhs[c].par_iter())
                 .for_each(|(u, r)| *u += r * (0.5 * dt));
         }
+        // The forcing, f = P/S u, is added after the projection of N and so
+        // would feed a divergent part of u (rounding seeds it, nothing but
+        // viscosity acts on it: it grows as the anti-Hermitian part does,
+        // docs/dns.md section 3); u is projected after every step.
+        Solver::make_hermitian(grid, u_hat);
+        Solver::remove_divergence(grid, u_hat);
         self.time += dt;
     }
 
