@@ -176,37 +176,19 @@ impl Solver {
 
     /// Removes the divergence and the dealiased modes of `c` in place.
     pub fn project(grid: &Grid, c: &mut Spectral) {
-        let (n, m) = (grid.n, grid.m);
-        let [cx, cy, cz] = c;
-        cx.par_chunks_mut(m * n)
-            .zip(cy.par_chunks_mut(m * n))
-            .zip(cz.par_chunks_mut(m * n))
-            .enumerate()
-            .for_each(|(jy, ((cx, cy), cz))| {
-                for kz in 0..m {
-                    for jx in 0..n {
-                        let i = kz * n + jx;
-                        let k = grid.wavevector(jy, kz, jx);
-                        let k2 = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]) as f64;
-                        if !grid.kept(k) || k2 == 0.0 {
-                            let zero = Complex64::new(0.0, 0.0);
-                            (cx[i], cy[i], cz[i]) = (zero, zero, zero);
-                            continue;
-                        }
-                        let (kx, ky, kzf) = (k[0] as f64, k[1] as f64, k[2] as f64);
-                        let div = (cx[i] * kx + cy[i] * ky + cz[i] * kzf) / k2;
-                        cx[i] -= div * kx;
-                        cy[i] -= div * ky;
-                        cz[i] -= div * kzf;
-                    }
-                }
-            });
+        Solver::solenoidal(grid, c, true);
     }
 
     /// Removes the divergent part k (k . c_k)/|k|^2 of every mode k != 0 of
     /// `c` in place, and nothing else (the mean, k = 0, and the dealiased
     /// modes stay as they are; `project` zeroes them).
     pub fn remove_divergence(grid: &Grid, c: &mut Spectral) {
+        Solver::solenoidal(grid, c, false);
+    }
+
+    /// The divergence-free part of every mode k != 0 of `c`, in place; with
+    /// `dealias` the mean and the dealiased modes are zeroed too.
+    fn solenoidal(grid: &Grid, c: &mut Spectral, dealias: bool) {
         let (n, m) = (grid.n, grid.m);
         let [cx, cy, cz] = c;
         cx.par_chunks_mut(m * n)
@@ -219,6 +201,11 @@ impl Solver {
                         let i = kz * n + jx;
                         let k = grid.wavevector(jy, kz, jx);
                         let k2 = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]) as f64;
+                        if dealias && (!grid.kept(k) || k2 == 0.0) {
+                            let zero = Complex64::new(0.0, 0.0);
+                            (cx[i], cy[i], cz[i]) = (zero, zero, zero);
+                            continue;
+                        }
                         if k2 == 0.0 {
                             continue;
                         }
