@@ -778,8 +778,6 @@ fn scaled_ci95(n: u64, per_event: f64) -> [f64; 2] {
     poisson_ci95(n).map(|v| v * per_event)
 }
 
-/// The forces of the run and how the initial sizes respond to them: every
-/// distinct initial diameter, or for a continuous population its 5th, 50th
 /// What `summary.json` says of its frequencies and their intervals. Under
 /// `correlated` the interval is that of one field realisation: seeds
 /// scatter by more (validation/time-to-answer).
@@ -798,6 +796,8 @@ fn frequency_note(model: MotionModel) -> String {
     note
 }
 
+/// The forces of the run and how the initial sizes respond to them: every
+/// distinct initial diameter, or for a continuous population its 5th, 50th
 /// and 95th percentiles.
 fn forces_report(r: &RunResult) -> serde_json::Value {
     let gas = &r.resolved.settings.gas;
