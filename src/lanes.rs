@@ -77,10 +77,8 @@ pub fn exp_m1(x: f64x4) -> f64x4 {
 #[inline(always)]
 pub fn log_parts(x: f64x4) -> (f64x4, f64x4) {
     let bits: u64x4 = cast(x);
-    // Exponent: the biased exponent under the bits of 2^52, then unbiased.
-    let two52: u64x4 = cast(f64x4::splat(4_503_599_627_370_496.0));
-    let e: f64x4 = cast((bits >> 52) | two52);
-    let e = e - f64x4::splat(4_503_599_627_370_496.0 + 1023.0);
+    // Exponent: the biased exponent, then unbiased.
+    let e = small_integers(bits >> 52) - f64x4::splat(1023.0);
     let m: f64x4 =
         cast((bits & u64x4::splat(0x000F_FFFF_FFFF_FFFF)) | u64x4::splat(0x3FF0_0000_0000_0000));
     let big = m.cmp_gt(f64x4::splat(std::f64::consts::SQRT_2));
@@ -93,6 +91,15 @@ pub fn log_parts(x: f64x4) -> (f64x4, f64x4) {
         series = series * s2 + f64x4::splat(1.0 / k);
     }
     (e, f64x4::splat(2.0) * s * series)
+}
+
+/// Integers k < 2^52 as floats, exactly: under the bits of 2^52 they are
+/// 2^52 + k, from which 2^52 is subtracted (x86-64's baseline has no
+/// conversion of packed 64-bit integers).
+#[inline(always)]
+pub fn small_integers(k: u64x4) -> f64x4 {
+    let two52 = 4_503_599_627_370_496.0;
+    cast::<_, f64x4>(k | cast::<_, u64x4>(f64x4::splat(two52))) - f64x4::splat(two52)
 }
 
 /// ln x for normal x > 0, four lanes at a time, within 4.5e-16 (2 ulp) of libm's ln
@@ -160,13 +167,36 @@ pub fn sin_cos_turns(t: f64x4) -> (f64x4, f64x4) {
 const LN2_HI: f64 = 0.693_145_751_953_125;
 const LN2_LO: f64 = 1.428_606_820_309_417_3e-6;
 
+/// The largest error of the four-lane `lanes` against `exact` over `xs`,
+/// relative (absolute where `exact` is 0), four points at a time.
+#[cfg(test)]
+pub(crate) fn largest_relative_error(
+    xs: &[f64],
+    lanes: impl Fn(f64x4) -> f64x4,
+    exact: impl Fn(f64) -> f64,
+) -> f64 {
+    let mut worst = 0.0f64;
+    for c in xs.chunks(4) {
+        let mut four = [c[0]; 4];
+        four[..c.len()].copy_from_slice(c);
+        for (&x, g) in four.iter().zip(lanes(f64x4::from(four)).to_array()) {
+            let e = exact(x);
+            worst = worst.max(if e == 0.0 {
+                g.abs()
+            } else {
+                (g / e - 1.0).abs()
+            });
+        }
+    }
+    worst
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn exp_m1_is_within_its_bound() {
-        let mut worst = 0.0f64;
         let xs: Vec<f64> = (0..100_000)
             .map(|i| -(10f64.powf(-12.0 + 15.0 * i as f64 / 99_999.0)))
             .chain([
@@ -178,20 +208,7 @@ mod tests {
                 -1e300,
             ])
             .collect();
-        for c in xs.chunks(4) {
-            let mut lanes = [c[0]; 4];
-            lanes[..c.len()].copy_from_slice(c);
-            let got = exp_m1(f64x4::from(lanes)).to_array();
-            for (x, g) in lanes.iter().zip(got) {
-                let exact = x.exp_m1();
-                let err = if exact == 0.0 {
-                    g.abs()
-                } else {
-                    (g / exact - 1.0).abs()
-                };
-                worst = worst.max(err);
-            }
-        }
+        let worst = largest_relative_error(&xs, exp_m1, f64::exp_m1);
         assert!(worst < 5e-16, "largest relative error {worst:e}");
     }
 
@@ -222,7 +239,6 @@ mod tests {
     fn ln_is_within_its_bound() {
         // The range the normal draws take it over (uniforms of 32 bits),
         // and beyond.
-        let mut worst = 0.0f64;
         let xs: Vec<f64> = (0..100_000)
             .map(|i| 2f64.powf(-40.0 * i as f64 / 99_999.0))
             .chain([
@@ -233,19 +249,7 @@ mod tests {
                 3.0,
             ])
             .collect();
-        for c in xs.chunks(4) {
-            let mut lanes = [c[0]; 4];
-            lanes[..c.len()].copy_from_slice(c);
-            for (x, g) in lanes.iter().zip(ln(f64x4::from(lanes)).to_array()) {
-                let exact = x.ln();
-                let err = if exact == 0.0 {
-                    g.abs()
-                } else {
-                    (g / exact - 1.0).abs()
-                };
-                worst = worst.max(err);
-            }
-        }
+        let worst = largest_relative_error(&xs, ln, f64::ln);
         assert!(worst < 4.5e-16, "largest relative error {worst:e}");
     }
 }

@@ -1,8 +1,7 @@
 //! Random streams keyed by what they are for, so that results do not depend on
 //! thread count or on the order particles are processed in.
 
-use crate::lanes::{ln, sin_cos_turns};
-use bytemuck::cast;
+use crate::lanes::{ln, sin_cos_turns, small_integers};
 use rand_pcg::Pcg64Mcg;
 use wide::{f64x4, u64x4};
 
@@ -76,9 +75,9 @@ impl Streams {
     /// not depend on its batch. Two 64-bit words per key, mix(h ^ hb) and
     /// mix(h ^ hb2) with h = mix(h1 ^ a), as SplitMix64 outputs; their four
     /// 32-bit halves are the uniforms of two Box-Muller pairs, of which
-    /// three normals are used. That took a third of the instructions of
-    /// `get` and three ziggurat draws, a fifth of a langevin step (docs/
-    /// performance.md). The radius uses u = (k + 1/2) 2^-32, so |z| stays
+    /// three normals are used: 196 instructions a particle in 128-bit
+    /// registers against about 240 for `get` and three ziggurat draws
+    /// (callgrind, docs/performance.md). The radius uses u = (k + 1/2) 2^-32, so |z| stays
     /// below 6.77 (a normal exceeds that with probability 1.3e-11); ln and
     /// sin/cos are the four-lane ones of `lanes`, within a few ulp of libm.
     #[inline]
@@ -102,13 +101,8 @@ const TWO_M32: f64 = 1.0 / 4_294_967_296.0;
 /// bits, k 2^-32 in [0, 1).
 #[inline(always)]
 fn radius_and_turns(w: u64x4) -> (f64x4, f64x4) {
-    // An integer below 2^52 under the bits of 2^52 is 2^52 + k exactly.
-    let two52 = 4_503_599_627_370_496.0;
-    let exact = |k: u64x4| {
-        cast::<_, f64x4>(k | cast::<_, u64x4>(f64x4::splat(two52))) - f64x4::splat(two52)
-    };
-    let low = exact(w & u64x4::splat(0xFFFF_FFFF));
-    let high = exact(w >> 32);
+    let low = small_integers(w & u64x4::splat(0xFFFF_FFFF));
+    let high = small_integers(w >> 32);
     let u = (low + f64x4::splat(0.5)) * f64x4::splat(TWO_M32);
     (
         (f64x4::splat(-2.0) * ln(u)).sqrt(),

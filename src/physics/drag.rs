@@ -145,20 +145,11 @@ mod tests {
     fn fast_power_is_within_its_bound() {
         // Log-spaced points over 1e-12..1e6 and the exact powers of two,
         // against libm's pow (correctly rounded to within 1 ulp, ~1.1e-16).
-        let mut worst = 0.0f64;
         let mut xs: Vec<f64> = (0..200_000)
             .map(|i| 10f64.powf(-12.0 + 18.0 * i as f64 / 199_999.0))
             .collect();
         xs.extend((-40..20).map(|k| 2f64.powi(k)));
-        for c in xs.chunks(4) {
-            let mut lanes = [c[0]; 4];
-            lanes[..c.len()].copy_from_slice(c);
-            let got = pow_0687(f64x4::from(lanes)).to_array();
-            for (x, g) in lanes.iter().zip(got) {
-                let exact = x.powf(0.687);
-                worst = worst.max((g / exact - 1.0).abs());
-            }
-        }
+        let worst = crate::lanes::largest_relative_error(&xs, pow_0687, |x| x.powf(0.687));
         assert!(worst < 4.5e-16, "largest relative error {worst:e}");
         assert_eq!(pow_0687(f64x4::splat(1.0)).to_array()[0], 1.0);
         // Zero and the smallest values leave the drag factor at exactly 1.
