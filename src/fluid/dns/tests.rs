@@ -274,20 +274,13 @@ fn divergence_stays_at_round_off() {
         let dt = cfl_step(&mut s);
         s.step(dt);
     }
-    let g = s.grid.clone();
-    let (mut div, mut size) = (0.0f64, 0.0f64);
-    for jy in 0..g.n {
-        for kz in 0..g.m {
-            for jx in 0..g.n {
-                let k = g.wavevector(jy, kz, jx).map(|c| c as f64);
-                let i = (jy * g.m + kz) * g.n + jx;
-                let u = [s.u_hat[0][i], s.u_hat[1][i], s.u_hat[2][i]];
-                let kn = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt().max(1.0);
-                div = div.max(((u[0] * k[0] + u[1] * k[1] + u[2] * k[2]) / kn).norm());
-                size = size.max(u.iter().map(|c| c.norm()).fold(0.0, f64::max));
-            }
-        }
-    }
+    let div = max_divergence(&s);
+    let size = s
+        .u_hat
+        .iter()
+        .flatten()
+        .map(|c| c.norm())
+        .fold(0.0, f64::max);
     assert!(size > 0.01);
     assert!(
         div < 1e-14 * size,
