@@ -249,6 +249,7 @@ impl Simulation {
                 self.stage_candidate_pairs();
                 lap(&mut self.stage_times.pairs);
                 self.stage_contacts_in_time_order()?;
+                self.search.end_step();
                 lap(&mut self.stage_times.contacts);
                 // The end positions are those the re-sort will sort: their
                 // pass writes the keys of its grid.

@@ -10,6 +10,7 @@ pub mod contact_queue;
 pub mod curved_contact;
 pub mod detection;
 pub mod encounters;
+pub mod neighbour_list;
 pub mod outcome;
 pub mod pair_search;
 pub mod shell_pairs;

@@ -9,6 +9,7 @@ use crate::collision::cells::CellGrid;
 use crate::collision::contact_queue::{Candidate, ContactQueue};
 use crate::collision::curved_contact::{first_contact, Mover};
 use crate::collision::detection::within_reach;
+use crate::collision::neighbour_list::{skin_target, NeighbourList, LOOSE_FRACTION, SKIN_KEPT};
 use crate::fluid::path::Path;
 use crate::particles::PermuteScratch;
 use crate::periodic::{nearest_image, PeriodicBox, Vec3};
@@ -50,8 +51,15 @@ struct Reaches {
 }
 
 impl Reaches {
-    /// Fills the entries for positions `pos` in a box of edge `edge`.
-    fn fill(&mut self, pos: &[Vec3], diameter: &[f64], extent: &[f64], edge: f64) {
+    /// Fills the entries for positions `pos` in a box of edge `edge`, slot
+    /// k's path staying within `extent(k)` of its position.
+    fn fill(
+        &mut self,
+        pos: &[Vec3],
+        diameter: &[f64],
+        extent: impl Fn(usize) -> f64 + Sync,
+        edge: f64,
+    ) {
         self.margin = 1e-6 * edge;
         let n = pos.len();
         self.near.resize(n + LANES, [0.0; 4]);
@@ -62,10 +70,10 @@ impl Reaches {
                 pos.par_chunks(PASS_CHUNK)
                     .zip(diameter.par_chunks(PASS_CHUNK)),
             )
-            .zip(extent.par_chunks(PASS_CHUNK))
-            .for_each(|((near, (pos, diameter)), extent)| {
-                for ((q, p), (&d, &e)) in near.iter_mut().zip(pos).zip(diameter.iter().zip(extent))
-                {
+            .enumerate()
+            .for_each(|(c, (near, (pos, diameter)))| {
+                for (i, (q, (p, &d))) in near.iter_mut().zip(pos.iter().zip(diameter)).enumerate() {
+                    let e = extent(c * PASS_CHUNK + i);
                     *q = [p.x as f32, p.y as f32, p.z as f32, reach(d, e, margin)];
                 }
             });
@@ -161,10 +169,20 @@ pub struct PairSearch {
     ext_max: f64,
     /// The reach the cells were last sized for (`cell_reach`), m.
     cells_reach: f64,
+    /// The least cell edge a grid may keep, m (`cells_reach` but where
+    /// pairs are listed).
+    cells_keep: f64,
     /// The slots whose own reach is more than half a cell, in slot order,
     /// and a flag per slot: their pairs are tested by the wide pass.
     wide: Vec<usize>,
     is_wide: Vec<bool>,
+    /// This step tests the neighbour list's pairs (set by `cells_per_edge`).
+    listing: bool,
+    list: NeighbourList,
+    /// The reaches of the list's build: radius plus half the skin.
+    build_reaches: Reaches,
+    list_chunks: Vec<Vec<[u32; 2]>>,
+    sums: Vec<f64>,
 }
 
 /// What the pair search needs of a flow that carries neighbours alike: a
@@ -217,18 +235,96 @@ pub fn cells_for_count(n: usize) -> usize {
     ((CELLS_PER_PARTICLE * n as f64).cbrt().floor() as usize).max(1)
 }
 
-/// Cells per edge for a contact reach of `needed` m among `count` particles:
-/// `current` while large enough and within a factor 1.25 of the preferred
-/// count, else the preferred count.
-fn choose_cells(current: usize, needed: f64, count: usize, edge: f64) -> usize {
-    let largest = (edge / needed).floor() as usize;
-    let preferred = largest.min(cells_for_count(count)).max(1);
+/// Cells per edge among `count` particles for cells of at least `keep` m,
+/// preferably `want` m: `current` while at least `keep` and within a factor
+/// 1.25 of the preferred count, else the preferred count.
+fn choose_cells(current: usize, keep: f64, want: f64, count: usize, edge: f64) -> usize {
+    let largest = (edge / keep).floor() as usize;
+    let preferred = ((edge / want).floor() as usize)
+        .min(cells_for_count(count))
+        .max(1);
     let near_preferred = 4 * preferred <= 5 * current && 4 * current <= 5 * preferred;
     if current <= largest && near_preferred {
         current
     } else {
         preferred
     }
+}
+
+/// The narrow phase of slots `a` and `b`, `r` from a to b: the secants
+/// widened by the bows rule out almost every pair; the rest are resolved on
+/// the curves, and a contact is pushed to `out`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn narrow_phase(
+    a: usize,
+    b: usize,
+    r: Vec3,
+    paths: &[Path],
+    diameter: &[f64],
+    motion: Motion,
+    dt: f64,
+    out: &mut Vec<Candidate>,
+) {
+    let (pa, pb) = (&paths[a], &paths[b]);
+    let contact = 0.5 * (diameter[a] + diameter[b]);
+    let w = pb.disp - pa.disp;
+    if within_reach(&r, &w, contact + pa.bow + pb.bow).is_none() {
+        return;
+    }
+    let (ma, mb) = (motion.mover(a, pa), motion.mover(b, pb));
+    if let Some(t) = first_contact(r, &ma, &mb, contact, 0.0, dt) {
+        out.push(Candidate {
+            t,
+            i: a.min(b) as u32,
+            j: a.max(b) as u32,
+            vi: 0,
+            vj: 0,
+        });
+    }
+}
+
+/// Calls `visit(a, b, shift, out)` for every slot `a` and every slot `b` of
+/// its half stencil (`CellGrid::for_each_half_stencil_in_row`) within the
+/// two reaches of it, b's position seen from a's cell being pos[b] + shift;
+/// in parallel over fixed chunks of rows, one per vector of `chunks`, each
+/// cleared first. Needs at least 3 cells an edge.
+fn walk_half_stencils<T: Send>(
+    grid: &CellGrid,
+    reaches: &Reaches,
+    chunks: &mut Vec<Vec<T>>,
+    visit: impl Fn(usize, usize, Vec3, &mut Vec<T>) + Sync,
+) {
+    chunks.resize_with(CHUNKS, Vec::new);
+    let rows = grid.row_count();
+    let chunk = rows.div_ceil(CHUNKS).max(1);
+    chunks.par_iter_mut().enumerate().for_each(|(k, out)| {
+        out.clear();
+        for row in (k * chunk)..((k + 1) * chunk).min(rows) {
+            grid.for_each_half_stencil_in_row(row, |a, ranges| {
+                let [xa0, xa1, xa2, ra] = reaches.near[a];
+                let xa = [xa0, xa1, xa2];
+                for r in ranges {
+                    let (from, to, shift, s) = (r.from, r.to, r.shift, r.shift_f32);
+                    let x = [xa[0] - s[0], xa[1] - s[1], xa[2] - s[2]];
+                    // At least one pass, so that an empty range costs no branch.
+                    let mut base = from;
+                    loop {
+                        let mut hits = reaches.hits(base, to, x, ra);
+                        while hits != 0 {
+                            let b = base + hits.trailing_zeros() as usize;
+                            hits &= hits - 1;
+                            visit(a, b, shift, out);
+                        }
+                        base += LANES;
+                        if base >= to {
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+    });
 }
 
 impl PairSearch {
@@ -253,9 +349,26 @@ impl PairSearch {
                 largest_extent: self.ext_max,
             });
         }
-        self.cells_reach = self.cell_reach(diameter, edge, needed);
+        // Where each particle's extent is its own (no shared flow), pairs are
+        // listed with a skin of SKIN_STEPS mean extents, in cells that hold
+        // the skin, if the box holds 3 of them: a fast particle is loose and
+        // walked on its own instead of setting the cells of all.
+        // A grid is kept while it holds SKIN_KEPT of the skin target.
+        self.listing = false;
+        if self.relative.is_none() {
+            let skin = skin_target(&self.extent, &mut self.sums);
+            let listed = |s: f64| (self.d_max + s) * (1.0 + 1e-9);
+            self.listing = 3.0 * listed(skin) <= edge;
+            self.cells_reach = listed(skin);
+            self.cells_keep = listed(SKIN_KEPT * skin);
+        }
+        if !self.listing {
+            self.cells_reach = self.cell_reach(diameter, edge, needed);
+            self.cells_keep = self.cells_reach;
+        }
         Ok(choose_cells(
             current,
+            self.cells_keep,
             self.cells_reach,
             diameter.len(),
             edge,
@@ -346,16 +459,19 @@ impl PairSearch {
     /// particles only, rather than at the next step's cell stage, where it
     /// would also move their paths. Before any trajectory step, `current`.
     pub fn cells_for_next_step(&self, current: usize, count: usize, edge: f64) -> usize {
-        let needed = self.cells_reach * 1.02;
-        if current == 0 || needed == 0.0 || 2.0 * needed >= edge {
+        let (keep, want) = (self.cells_keep * 1.02, self.cells_reach * 1.02);
+        if current == 0 || want == 0.0 || 2.0 * want >= edge {
             return current;
         }
-        choose_cells(current, needed, count, edge)
+        choose_cells(current, keep, want, count, edge)
     }
 
-    /// Every pair in neighbouring cells, tested over the whole step, in
-    /// parallel over fixed chunks of cells. The inner loops read, in cell
-    /// order for cache locality, only a position and a reach (radius plus step
+    /// Every pair that can touch in the step, tested over the whole step, in
+    /// parallel over fixed chunks. Where the step lists pairs (`listing`,
+    /// set by `cells_per_edge`), from the neighbour list and the cells around
+    /// the loose particles (`find_listed`); otherwise every pair in
+    /// neighbouring cells. The inner loops read, in cell order for cache
+    /// locality, only a position and a reach (radius plus step
     /// displacement): pairs farther apart than their reaches cannot touch, which
     /// rejects almost all of them before the swept-sphere test. `motion`
     /// gives each particle's motion on its exact path (`Motion`).
@@ -378,8 +494,34 @@ impl PairSearch {
             .iter()
             .enumerate()
             .all(|(k, &i)| i as usize == k));
-        self.reaches.fill(pos, diameter, &self.extent, bx.edge);
+        let extent = &self.extent;
+        self.reaches.fill(pos, diameter, |k| extent[k], bx.edge);
         self.chunk_candidates.resize_with(CHUNKS, Vec::new);
+        let small_grid = grid.cells_per_edge() < 3;
+        if self.listing && !small_grid {
+            self.find_listed(pos, diameter, paths, motion, grid, bx, dt);
+        } else {
+            self.list.clear();
+            self.find_in_cells(pos, diameter, paths, motion, grid, bx, dt);
+        }
+        for out in &self.chunk_candidates {
+            queue.extend(out);
+        }
+    }
+
+    /// `find` by the cells: the half stencil of every particle, and the
+    /// wide pass.
+    #[allow(clippy::too_many_arguments)]
+    fn find_in_cells(
+        &mut self,
+        pos: &[Vec3],
+        diameter: &[f64],
+        paths: &[Path],
+        motion: Motion,
+        grid: &CellGrid,
+        bx: &PeriodicBox,
+        dt: f64,
+    ) {
         // Particles whose own reach is more than half a cell may touch one
         // beyond the neighbouring cells: the wide pass below tests all their
         // pairs, the cell pass none.
@@ -401,40 +543,21 @@ impl PairSearch {
         for &k in &self.wide {
             self.reaches.near[k][3] = f32::NAN;
         }
-        let (reaches, wide, is_wide) = (&self.reaches, &self.wide, &self.is_wide);
+        let (wide, is_wide) = (&self.wide, &self.is_wide);
         let narrow = |a: usize, b: usize| !any_wide || !(is_wide[a] || is_wide[b]);
-        // Slots a and b, b's position seen from a's cell: r from a to b. The
-        // secants widened by the bows rule out almost every pair; the rest
-        // are resolved on the curves.
+        // Slots a and b, b's position seen from a's cell: r from a to b.
         let test = |a: usize, b: usize, r: Vec3, out: &mut Vec<Candidate>| {
-            let (pa, pb) = (&paths[a], &paths[b]);
-            let contact = 0.5 * (diameter[a] + diameter[b]);
-            let w = pb.disp - pa.disp;
-            if within_reach(&r, &w, contact + pa.bow + pb.bow).is_none() {
-                return;
-            }
-            let (ma, mb) = (motion.mover(a, pa), motion.mover(b, pb));
-            if let Some(t) = first_contact(r, &ma, &mb, contact, 0.0, dt) {
-                out.push(Candidate {
-                    t,
-                    i: a.min(b) as u32,
-                    j: a.max(b) as u32,
-                    vi: 0,
-                    vj: 0,
-                });
-            }
+            narrow_phase(a, b, r, paths, diameter, motion, dt, out);
         };
-        let small_grid = grid.cells_per_edge() < 3;
-        let rows = grid.row_count();
-        let chunk = rows.div_ceil(CHUNKS).max(1);
-        self.chunk_candidates
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(k, out)| {
-                out.clear();
-                if small_grid {
-                    // Fewer than 3 cells an edge: the half stencil would repeat cells,
-                    // so visit each particle's unique neighbours instead.
+        if grid.cells_per_edge() < 3 {
+            // Fewer than 3 cells an edge: the half stencil would repeat cells,
+            // so visit each particle's unique neighbours instead.
+            let chunk = grid.cell_count().div_ceil(CHUNKS).max(1);
+            self.chunk_candidates
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(k, out)| {
+                    out.clear();
                     let slots =
                         grid.cell_count().min(k * chunk)..grid.cell_count().min((k + 1) * chunk);
                     for c in slots {
@@ -447,49 +570,29 @@ impl PairSearch {
                             });
                         }
                     }
-                    return;
-                }
-                for row in (k * chunk)..((k + 1) * chunk).min(rows) {
-                    grid.for_each_half_stencil_in_row(row, |a, ranges| {
-                        let [xa0, xa1, xa2, ra] = reaches.near[a];
-                        let xa = [xa0, xa1, xa2];
-                        for r in ranges {
-                            let (from, to, shift, s) = (r.from, r.to, r.shift, r.shift_f32);
-                            let x = [xa[0] - s[0], xa[1] - s[1], xa[2] - s[2]];
-                            // At least one pass, so that an empty range costs no branch.
-                            let mut base = from;
-                            loop {
-                                let mut hits = reaches.hits(base, to, x, ra);
-                                while hits != 0 {
-                                    let b = base + hits.trailing_zeros() as usize;
-                                    hits &= hits - 1;
-                                    test(a, b, pos[b] - (pos[a] - shift), out);
-                                }
-                                base += LANES;
-                                if base >= to {
-                                    break;
-                                }
-                            }
-                        }
-                    });
-                }
-            });
+                });
+        } else {
+            walk_half_stencils(
+                grid,
+                &self.reaches,
+                &mut self.chunk_candidates,
+                |a, b, shift, out| test(a, b, pos[b] - (pos[a] - shift), out),
+            );
+        }
         // The wide pass: every partner within each wide particle's reach plus
         // the largest, over as many layers of cells as that spans; a pair of
         // two wide ones from the lower slot. In the same fixed chunks.
-        let largest = 0.5 * self.d_max + self.ext_max;
-        let edge = bx.edge as f32;
-        let per_chunk = wide.len().div_ceil(CHUNKS).max(1);
         if wide.is_empty() {
-            for out in &self.chunk_candidates {
-                queue.extend(out);
-            }
             return;
         }
         for &k in wide {
             self.reaches.near[k][3] = reach(diameter[k], self.extent[k], self.reaches.margin);
         }
+        let largest = 0.5 * self.d_max + self.ext_max;
+        let edge = bx.edge as f32;
+        let per_chunk = wide.len().div_ceil(CHUNKS).max(1);
         let reaches = &self.reaches;
+        let extent = &self.extent;
         self.chunk_candidates
             .par_iter_mut()
             .enumerate()
@@ -497,7 +600,7 @@ impl PairSearch {
                 let from = (k * per_chunk).min(wide.len());
                 let to = ((k + 1) * per_chunk).min(wide.len());
                 for &a in &wide[from..to] {
-                    let layers = layers_around(0.5 * diameter[a] + self.extent[a], largest, h);
+                    let layers = layers_around(0.5 * diameter[a] + extent[a], largest, h);
                     grid.for_each_entry_near(grid.coords_of(a), layers, |b| {
                         if b != a && !(is_wide[b] && b < a) && reaches.near_pair(a, b, edge) {
                             test(a, b, bx.min_image(&pos[a], &pos[b]), out);
@@ -505,9 +608,105 @@ impl PairSearch {
                     });
                 }
             });
-        for out in &self.chunk_candidates {
-            queue.extend(out);
+    }
+
+    /// `find` by the neighbour list (neighbour_list.rs): rebuilt from the
+    /// cells when there is none or too many particles are loose, then the
+    /// listed pairs of particles that are not loose, then every partner of
+    /// each loose particle within the cells around it (a pair of two loose
+    /// ones from the lower slot). Every pair is tested from its lower slot
+    /// with r the minimum image, so a contact time depends only on the two
+    /// paths, never on when the list was built: a resumed run is the
+    /// uninterrupted one.
+    #[allow(clippy::too_many_arguments)]
+    fn find_listed(
+        &mut self,
+        pos: &[Vec3],
+        diameter: &[f64],
+        paths: &[Path],
+        motion: Motion,
+        grid: &CellGrid,
+        bx: &PeriodicBox,
+        dt: f64,
+    ) {
+        let n = pos.len();
+        let h = grid.cell_edge();
+        let loose_limit = (LOOSE_FRACTION * n as f64) as usize;
+        if !self.list.is_built() || self.list.mark_loose(diameter, &self.extent) > loose_limit {
+            // The skin the cells allow: every pair within (D_a + D_b)/2 + S is
+            // then in neighbouring cells. cells_per_edge sized them for the
+            // skin target at least.
+            let skin = (h / (1.0 + 1e-6) - self.d_max * (1.0 + 1e-9)).max(0.0);
+            self.build_reaches
+                .fill(pos, diameter, |_| 0.5 * skin, bx.edge);
+            walk_half_stencils(
+                grid,
+                &self.build_reaches,
+                &mut self.list_chunks,
+                |a, b, _, out| out.push([a.min(b) as u32, a.max(b) as u32]),
+            );
+            let pairs = self.list_chunks.iter().flatten().copied();
+            self.list.adopt(pairs, diameter, skin);
+            self.list.mark_loose(diameter, &self.extent);
         }
+        let edge = bx.edge as f32;
+        let reaches = &self.reaches;
+        // From the lower slot, with r the minimum image.
+        let test = |a: usize, b: usize, out: &mut Vec<Candidate>| {
+            let (a, b) = (a.min(b), a.max(b));
+            narrow_phase(
+                a,
+                b,
+                bx.min_image(&pos[a], &pos[b]),
+                paths,
+                diameter,
+                motion,
+                dt,
+                out,
+            );
+        };
+        let list = &self.list;
+        let (pairs, loose) = (&list.pairs, &list.loose);
+        let per_chunk = pairs.len().div_ceil(CHUNKS).max(1);
+        let loose_slots = &list.loose_slots;
+        let per_loose = loose_slots.len().div_ceil(CHUNKS).max(1);
+        let largest = 0.5 * self.d_max + self.ext_max;
+        let extent = &self.extent;
+        self.chunk_candidates
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, out)| {
+                out.clear();
+                let from = (k * per_chunk).min(pairs.len());
+                let to = ((k + 1) * per_chunk).min(pairs.len());
+                for &[a, b] in &pairs[from..to] {
+                    let (a, b) = (a as usize, b as usize);
+                    if !(loose[a] || loose[b]) && reaches.near_pair(a, b, edge) {
+                        test(a, b, out);
+                    }
+                }
+                let from = (k * per_loose).min(loose_slots.len());
+                let to = ((k + 1) * per_loose).min(loose_slots.len());
+                for &a in &loose_slots[from..to] {
+                    let layers = layers_around(0.5 * diameter[a] + extent[a], largest, h);
+                    grid.for_each_entry_near(grid.coords_of(a), layers, |b| {
+                        if b != a && !(loose[b] && b < a) && reaches.near_pair(a, b, edge) {
+                            test(a, b, out);
+                        }
+                    });
+                }
+            });
+    }
+
+    /// The step is over: the neighbour list's budgets pay its extents.
+    pub fn end_step(&mut self) {
+        self.list.spend(&self.extent);
+    }
+
+    /// Storage was re-sorted so that slot k holds the particle of old slot
+    /// `order[k]` (of `old_len`): the neighbour list follows it.
+    pub fn follow_storage(&mut self, order: &[u32], old_len: usize, scratch: &mut Vec<f64>) {
+        self.list.follow_sort(order, old_len, scratch);
     }
 
     /// Where the step stores each particle's absolute extent: the largest
@@ -742,6 +941,112 @@ mod tests {
     }
 
     #[test]
+    fn listed_pairs_and_loose_particles_find_every_contact_over_many_steps() {
+        // Ballistic particles in a 1 mm box, a few fast, stepped for 14 steps
+        // as the simulation steps them: extents, cells, storage sorted into
+        // their order (dropping a few particles each step, as merges do), the
+        // pair search, the budgets spent; between steps some grow (merges) and
+        // some turn (rebounds). Every step, the contacts found from the
+        // neighbour list are those of every pair tested directly.
+        let mut rng = crate::rng::stream(5, crate::rng::Purpose::Placement, 0, 0);
+        let edge = 1e-3;
+        let bx = PeriodicBox { edge };
+        let (n, dt) = (2000, 1e-4);
+        fn unit(rng: &mut impl Rng) -> Vec3 {
+            Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0))
+        }
+        let mut pos: Vec<Vec3> = (0..n)
+            .map(|_| (unit(&mut rng) + Vec3::repeat(1.0)) * 0.5 * edge)
+            .collect();
+        let mut vel: Vec<Vec3> = (0..n)
+            .map(|k| unit(&mut rng) * if k % 50 == 0 { 0.4 } else { 0.05 })
+            .collect();
+        let mut diameter: Vec<f64> = (0..n)
+            .map(|k| if k % 7 == 0 { 4e-5 } else { 2e-5 })
+            .collect();
+        let mut id: Vec<u32> = (0..n as u32).collect();
+        let mut search = PairSearch::default();
+        let (mut grid, mut scratch) = (CellGrid::default(), PermuteScratch::default());
+        let (mut current, mut total, mut most_loose, mut rebuilt, mut before) = (0, 0, 0, 0, 0);
+        for step in 0..14 {
+            let m = pos.len();
+            let paths: Vec<Path> = vel
+                .iter()
+                .map(|&v| Path::start(0.0, Vec3::zeros(), v, v, f64::INFINITY, dt))
+                .collect();
+            *search.extents_mut() = paths.iter().map(|p| p.extent()).collect();
+            let cells = search.cells_per_edge(&diameter, edge, current).unwrap();
+            assert!(search.listing, "step {step}");
+            // A few particles absorbed at the end of the last step.
+            let alive: Vec<bool> = (0..m).map(|k| step == 0 || k % 97 != step).collect();
+            grid.build_alive(&pos, Some(&alive), cells, edge);
+            let order = grid.order().to_vec();
+            search.follow_sort(&order, &mut scratch);
+            search.follow_storage(&order, m, &mut scratch.scalars);
+            let take = |v: &[Vec3]| order.iter().map(|&i| v[i as usize]).collect::<Vec<_>>();
+            (pos, vel) = (take(&pos), take(&vel));
+            diameter = order.iter().map(|&i| diameter[i as usize]).collect();
+            id = order.iter().map(|&i| id[i as usize]).collect();
+            let paths: Vec<Path> = order.iter().map(|&i| paths[i as usize]).collect();
+            grid.build_alive(&pos, None, cells, edge);
+            current = cells;
+            let m = pos.len();
+            let tau = vec![f64::INFINITY; m];
+            let motion = Motion {
+                vel: &vel,
+                us: &vel,
+                tau: &tau,
+            };
+            let mut queue = ContactQueue::default();
+            queue.reset(m);
+            search.find(&pos, &diameter, &paths, motion, &grid, &bx, dt, &mut queue);
+            // A rebuild leaves only the particles too fast for the skin loose.
+            let loose = search.list.loose_slots.len();
+            most_loose = most_loose.max(loose);
+            rebuilt += usize::from(2 * loose < before);
+            before = loose;
+            let mut found = Vec::new();
+            while let Some(c) = queue.pop_valid(&vec![true; m]) {
+                let (a, b) = (id[c.i as usize], id[c.j as usize]);
+                found.push((a.min(b), a.max(b)));
+            }
+            found.sort();
+            let mut all = Vec::new();
+            for a in 0..m {
+                for b in a + 1..m {
+                    let r = bx.min_image(&pos[a], &pos[b]);
+                    let contact = 0.5 * (diameter[a] + diameter[b]);
+                    let (ma, mb) = (motion.mover(a, &paths[a]), motion.mover(b, &paths[b]));
+                    if first_contact(r, &ma, &mb, contact, 0.0, dt).is_some() {
+                        all.push((id[a].min(id[b]), id[a].max(id[b])));
+                    }
+                }
+            }
+            all.sort();
+            assert_eq!(found, all, "step {step}");
+            total += all.len();
+            search.end_step();
+            // Move; then some grow by a merge's worth and some turn.
+            for (x, v) in pos.iter_mut().zip(&vel) {
+                *x = bx.wrap(*x + v * dt);
+            }
+            for k in 0..m {
+                if rng.gen::<f64>() < 0.02 {
+                    diameter[k] *= 1.26;
+                }
+                if rng.gen::<f64>() < 0.05 {
+                    vel[k] = unit(&mut rng) * vel[k].norm();
+                }
+            }
+        }
+        assert!(total > 100, "{total} contacts");
+        assert!(
+            most_loose > 100 && rebuilt > 1,
+            "at most {most_loose} loose, {rebuilt} rebuilds"
+        );
+    }
+
+    #[test]
     fn relative_reaches_pass_every_pair_that_touches() {
         // Pairs in the correlated baseline field at a step where the gradient
         // bound parts references by lambda = 0.5 of their separation (dt =
@@ -860,7 +1165,7 @@ mod tests {
                 shifts.push(wrapped - b);
             }
             let mut r = Reaches::default();
-            r.fill(&pos, &diameter, &extent, edge);
+            r.fill(&pos, &diameter, |k| extent[k], edge);
             for (k, shift) in shifts.iter().enumerate() {
                 let (a, b) = (2 * k, 2 * k + 1);
                 let s = shift.map(|c| c as f32);

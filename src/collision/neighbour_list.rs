@@ -1,0 +1,166 @@
+//! Pairs within a skin of each other, kept over several steps where
+//! particles move independently (no shared flow: `langevin`, `ballistic`),
+//! so that the pair search tests listed pairs instead of walking the cells
+//! every step (docs/performance.md, "neighbour lists").
+//!
+//! A list built at positions X with skin S holds every pair (a, b) with
+//! |X_a - X_b| <= (D_a + D_b)/2 + S, D the diameters then. Each particle
+//! keeps a *budget*, S/2 + D_a/2 less the extents (the bound on the distance
+//! from the start of a step) of the steps since the build. A particle is
+//! *loose* in a step when its reach, d_a/2 + its extent this step, exceeds
+//! its budget: its path may leave the ball of radius S/2 around X_a, grown by
+//! what merges added to its radius. Two particles that are not loose cannot
+//! touch in the step unless they are listed, since
+//! |x_a(t) - x_b(t)| >= |X_a - X_b| - (their two distances from X), so the
+//! pair search tests the listed pairs of particles that are not loose and
+//! walks the cells around each loose one, and the list is rebuilt once too
+//! many are loose.
+
+use crate::storage::{gather, PASS_CHUNK};
+use rayon::prelude::*;
+
+/// The skin is this many steps of the mean extent on each side: a particle
+/// of mean speed stays within its budget for about this many steps.
+pub const SKIN_STEPS: f64 = 6.0;
+/// The list is rebuilt when more than this fraction of the particles is
+/// loose: each loose particle costs a walk of the 27 cells around it.
+pub const LOOSE_FRACTION: f64 = 0.08;
+/// A grid of cells is kept while it holds this fraction of the skin target:
+/// merges that grow the largest diameter then do not change the grid every
+/// few steps.
+pub const SKIN_KEPT: f64 = 0.8;
+
+/// The pairs within the skin, by storage slot, and each particle's budget.
+#[derive(Debug, Default)]
+pub struct NeighbourList {
+    /// Slots (a, b), a < b, of the pairs within the skin at the build; they
+    /// follow every sort of storage.
+    pub pairs: Vec<[u32; 2]>,
+    /// Per slot: S/2 + D/2 less the extents of the steps since the build, m.
+    budget: Vec<f64>,
+    /// Per slot, this step: the particle is loose.
+    pub loose: Vec<bool>,
+    /// The loose slots, in slot order.
+    pub loose_slots: Vec<usize>,
+    /// The skin of the list, m.
+    skin: f64,
+    inverse: Vec<u32>,
+    sums: Vec<usize>,
+}
+
+impl NeighbourList {
+    /// Whether a list is held.
+    pub fn is_built(&self) -> bool {
+        !self.budget.is_empty()
+    }
+
+    /// Ends the list (a step walked the cells instead).
+    pub fn clear(&mut self) {
+        self.pairs.clear();
+        self.budget.clear();
+        self.skin = 0.0;
+    }
+
+    /// The skin of the list, m.
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// Takes `pairs` as the list of skin `skin` for particles of diameters
+    /// `diameter` at the start of this step.
+    pub fn adopt(&mut self, pairs: impl Iterator<Item = [u32; 2]>, diameter: &[f64], skin: f64) {
+        self.pairs.clear();
+        self.pairs.extend(pairs);
+        self.skin = skin;
+        self.budget.clear();
+        self.budget
+            .extend(diameter.iter().map(|d| 0.5 * (skin + d)));
+    }
+
+    /// Marks the particles loose this step, for their diameters and extents;
+    /// returns how many are loose.
+    pub fn mark_loose(&mut self, diameter: &[f64], extent: &[f64]) -> usize {
+        let n = diameter.len();
+        self.loose.resize(n, false);
+        // The reach with a hair to spare: a particle exactly at its budget
+        // is loose.
+        self.loose
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(self.budget.par_chunks(PASS_CHUNK))
+            .zip(
+                diameter
+                    .par_chunks(PASS_CHUNK)
+                    .zip(extent.par_chunks(PASS_CHUNK)),
+            )
+            .map(|((loose, budget), (diameter, extent))| {
+                let mut count = 0;
+                for ((l, b), (d, e)) in loose
+                    .iter_mut()
+                    .zip(budget)
+                    .zip(diameter.iter().zip(extent))
+                {
+                    *l = (0.5 * d + e) * (1.0 + 1e-9) >= *b;
+                    count += usize::from(*l);
+                }
+                count
+            })
+            .collect_into_vec(&mut self.sums);
+        self.loose_slots.clear();
+        self.loose_slots.extend((0..n).filter(|&k| self.loose[k]));
+        self.sums.iter().sum()
+    }
+
+    /// The step is over: each budget pays the extent of the step's path,
+    /// its largest distance from the start of the step.
+    pub fn spend(&mut self, extent: &[f64]) {
+        if !self.is_built() {
+            return;
+        }
+        self.budget
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(extent.par_chunks(PASS_CHUNK))
+            .for_each(|(b, e)| b.iter_mut().zip(e).for_each(|(b, e)| *b -= e));
+    }
+
+    /// Storage was re-sorted so that slot k holds the particle of old slot
+    /// `order[k]` (of `old_len`); those left out are gone, and so are their
+    /// pairs.
+    pub fn follow_sort(&mut self, order: &[u32], old_len: usize, scratch: &mut Vec<f64>) {
+        if !self.is_built() {
+            return;
+        }
+        gather(&mut self.budget, order, scratch);
+        self.inverse.clear();
+        self.inverse.resize(old_len, u32::MAX);
+        for (k, &i) in order.iter().enumerate() {
+            self.inverse[i as usize] = k as u32;
+        }
+        let inverse = &self.inverse;
+        self.pairs.par_chunks_mut(PASS_CHUNK).for_each(|pairs| {
+            for p in pairs {
+                let (a, b) = (inverse[p[0] as usize], inverse[p[1] as usize]);
+                *p = if a == u32::MAX || b == u32::MAX {
+                    [u32::MAX; 2]
+                } else {
+                    [a.min(b), a.max(b)]
+                };
+            }
+        });
+        if order.len() < old_len {
+            self.pairs.retain(|p| p[0] != u32::MAX);
+        }
+    }
+}
+
+/// Half the distance a particle may move from its position at the build
+/// while its pairs stay listed, from the step's extents: SKIN_STEPS mean
+/// extents, summed by fixed chunks so that the value is the same for any
+/// thread count.
+pub fn skin_target(extent: &[f64], sums: &mut Vec<f64>) -> f64 {
+    extent
+        .par_chunks(PASS_CHUNK)
+        .map(|e| e.iter().sum::<f64>())
+        .collect_into_vec(sums);
+    let mean = sums.iter().sum::<f64>() / extent.len().max(1) as f64;
+    2.0 * SKIN_STEPS * mean
+}
