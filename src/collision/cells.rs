@@ -338,7 +338,7 @@ impl CellGrid {
     /// the particle's storage slot: the cell list itself is not read, which
     /// saves a cache miss a row when neighbours are far apart in memory (the
     /// contacts stage at N = 1e7 took a fifth less time).
-    pub fn for_each_entry_near(&self, centre: [usize; 3], layers: usize, mut f: impl FnMut(usize)) {
+    pub fn for_each_entry_near(&self, centre: [usize; 3], layers: usize, f: impl FnMut(usize)) {
         let n = self.n;
         let span = |c: usize| -> (usize, usize) {
             if 2 * layers + 1 >= n {
@@ -347,9 +347,35 @@ impl CellGrid {
                 ((c + n - layers) % n, 2 * layers + 1)
             }
         };
-        let (x0, nx) = span(centre[0]);
-        let (y0, ny) = span(centre[1]);
-        let (z0, nz) = span(centre[2]);
+        self.for_each_entry_in(centre.map(span), f);
+    }
+
+    /// As `for_each_entry_near`, for the cells that meet the cube of
+    /// half-edge `radius` around the position `x` (in the box): every
+    /// particle within `radius` of `x`, periodic, in fewer cells than whole
+    /// layers when the cube is smaller than a cell (about 1 + 2 radius / h
+    /// cells an axis instead of 3).
+    pub fn for_each_entry_within(&self, x: &Vec3, radius: f64, f: impl FnMut(usize)) {
+        let n = self.n;
+        // A millionth of a cell to spare for the rounding of x / h.
+        let span = |v: f64| -> (usize, usize) {
+            let lo = ((v - radius) / self.h - 1e-6).floor();
+            let hi = ((v + radius) / self.h + 1e-6).floor();
+            let count = hi - lo + 1.0;
+            if count >= n as f64 {
+                (0, n)
+            } else {
+                ((lo as i64).rem_euclid(n as i64) as usize, count as usize)
+            }
+        };
+        self.for_each_entry_in([span(x.x), span(x.y), span(x.z)], f);
+    }
+
+    /// The entries of the cells of the periodic spans (first cell, count)
+    /// on each axis.
+    fn for_each_entry_in(&self, spans: [(usize, usize); 3], mut f: impl FnMut(usize)) {
+        let n = self.n;
+        let [(x0, nx), (y0, ny), (z0, nz)] = spans;
         // Cells along a row are contiguous in the cell-ordered list: the z
         // span of a row is one run of slots, or two where it wraps.
         let (z1, z2) = ((z0 + nz).min(n), (z0 + nz).saturating_sub(n));
@@ -434,6 +460,57 @@ mod tests {
         all.sort();
         all.dedup();
         assert_eq!(all.len(), 64);
+    }
+
+    #[test]
+    fn entries_within_a_radius_are_every_near_particle_once() {
+        // Random points in a box of edge 2, grids of 3-9 cells an edge, radii
+        // from a tenth of a cell to more than the box: every particle whose
+        // nearest image lies in the cube of half-edge r around a point comes
+        // up, none twice, and fewer cells than whole layers are visited.
+        use rand::Rng;
+        let mut rng = crate::rng::stream(6, crate::rng::Purpose::Placement, 0, 0);
+        let edge = 2.0;
+        let bx = crate::periodic::PeriodicBox { edge };
+        let pts: Vec<Vec3> = (0..500)
+            .map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen()) * edge)
+            .collect();
+        let mut fewer = 0;
+        for n in [3, 4, 7, 9] {
+            let mut g = CellGrid::default();
+            g.build_alive(&pts, None, n, edge);
+            let h = edge / n as f64;
+            for _ in 0..40 {
+                let x = pts[rng.gen_range(0..pts.len())];
+                let r = h * rng.gen_range(0.1..1.6f64).powi(2);
+                let mut seen = Vec::new();
+                g.for_each_entry_within(&x, r, |k| seen.push(g.order()[k] as usize));
+                let mut sorted = seen.clone();
+                sorted.sort();
+                sorted.dedup();
+                assert_eq!(
+                    sorted.len(),
+                    seen.len(),
+                    "{n} cells, r {r}: a particle twice"
+                );
+                for (i, p) in pts.iter().enumerate() {
+                    if bx.min_image(&x, p).amax() <= r {
+                        assert!(
+                            sorted.binary_search(&i).is_ok(),
+                            "{n} cells, r {r}: {i} missed"
+                        );
+                    }
+                }
+                let mut layers = 0;
+                let l = (r / h).ceil() as usize;
+                g.for_each_entry_near(g.coords_of(0), l, |_| layers += 1);
+                fewer += usize::from(seen.len() < layers);
+            }
+        }
+        assert!(
+            fewer > 40,
+            "{fewer} of 160 visited fewer entries than whole layers"
+        );
     }
 
     #[test]

@@ -223,11 +223,11 @@ fn relative_extent(path: &Path, d: Vec3, dt: f64) -> f64 {
     start.norm().max(end.norm()) + path.bow
 }
 
-/// Layers of cells of edge `h` around a particle of reach `reach` (radius
-/// plus extent) that hold every partner it can touch, whose reach is at
-/// most `largest`.
-fn layers_around(reach: f64, largest: f64, h: f64) -> usize {
-    ((reach + largest) / h).ceil().max(1.0) as usize
+/// The distance within which a particle of reach `reach` (radius plus
+/// extent) has every partner it can touch, whose reach is at most
+/// `largest`, with a hair to spare.
+fn around(reach: f64, largest: f64) -> f64 {
+    (reach + largest) * (1.0 + 1e-9)
 }
 
 /// Cells per edge for `n` particles at a contact reach the box allows.
@@ -600,8 +600,8 @@ impl PairSearch {
                 let from = (k * per_chunk).min(wide.len());
                 let to = ((k + 1) * per_chunk).min(wide.len());
                 for &a in &wide[from..to] {
-                    let layers = layers_around(0.5 * diameter[a] + extent[a], largest, h);
-                    grid.for_each_entry_near(grid.coords_of(a), layers, |b| {
+                    let within = around(0.5 * diameter[a] + extent[a], largest);
+                    grid.for_each_entry_within(&pos[a], within, |b| {
                         if b != a && !(is_wide[b] && b < a) && reaches.near_pair(a, b, edge) {
                             test(a, b, bx.min_image(&pos[a], &pos[b]), out);
                         }
@@ -688,8 +688,8 @@ impl PairSearch {
                 let from = (k * per_loose).min(loose_slots.len());
                 let to = ((k + 1) * per_loose).min(loose_slots.len());
                 for &a in &loose_slots[from..to] {
-                    let layers = layers_around(0.5 * diameter[a] + extent[a], largest, h);
-                    grid.for_each_entry_near(grid.coords_of(a), layers, |b| {
+                    let within = around(0.5 * diameter[a] + extent[a], largest);
+                    grid.for_each_entry_within(&pos[a], within, |b| {
                         if b != a && !(loose[b] && b < a) && reaches.near_pair(a, b, edge) {
                             test(a, b, out);
                         }
@@ -821,12 +821,11 @@ impl PairSearch {
         let ma = motion.mover(a, &paths[a]);
         let largest = 0.5 * self.d_max + self.ext_max;
         let own = 0.5 * diameter[a] + self.extent[a];
-        let layers = layers_around(own, largest, grid.cell_edge());
         let reaches = &self.reaches;
         let edge = bx.edge as f32;
         // Storage is in the grid's cell order (the step sorts it before the
         // pair search), so an entry of the cell list is a storage slot.
-        grid.for_each_entry_near(grid.coords_of(a), layers, |j| {
+        grid.for_each_entry_within(&pos[a], around(own, largest), |j| {
             // Each path stays within its extent of its start-of-step position.
             if !reaches.near_pair(a, j, edge) || j == a || !alive[j] {
                 return;

@@ -54,7 +54,12 @@ impl Path {
     #[inline]
     pub fn start_lanes(v0: &[Vec3; 4], us: &[Vec3; 4], tau: &[f64; 4], dt: f64) -> [Path; 4] {
         let em1 = exp_m1(f64x4::splat(-dt) / f64x4::from(*tau)).to_array();
-        [0, 1, 2, 3].map(|k| Path::with_decay(0.0, Vec3::zeros(), v0[k], us[k], tau[k], dt, em1[k]))
+        // Written out: through `array::map` the compiler at times kept the
+        // four paths in a loop of copies (154e6 instructions against 5e6 over
+        // 100 steps of the baseline, after an unrelated change elsewhere).
+        let path =
+            |k: usize| Path::with_decay(0.0, Vec3::zeros(), v0[k], us[k], tau[k], dt, em1[k]);
+        [path(0), path(1), path(2), path(3)]
     }
 
     /// The path over `span` = dt - t0 given e^{-span/tau} - 1.
