@@ -179,8 +179,6 @@ pub struct PairSearch {
     /// This step tests the neighbour list's pairs (set by `cells_per_edge`).
     listing: bool,
     list: NeighbourList,
-    /// The reaches of the list's build: radius plus half the skin.
-    build_reaches: Reaches,
     list_chunks: Vec<Vec<[u32; 2]>>,
     sums: Vec<f64>,
 }
@@ -494,14 +492,14 @@ impl PairSearch {
             .iter()
             .enumerate()
             .all(|(k, &i)| i as usize == k));
-        let extent = &self.extent;
-        self.reaches.fill(pos, diameter, |k| extent[k], bx.edge);
         self.chunk_candidates.resize_with(CHUNKS, Vec::new);
         let small_grid = grid.cells_per_edge() < 3;
         if self.listing && !small_grid {
             self.find_listed(pos, diameter, paths, motion, grid, bx, dt);
         } else {
             self.list.clear();
+            let extent = &self.extent;
+            self.reaches.fill(pos, diameter, |k| extent[k], bx.edge);
             self.find_in_cells(pos, diameter, paths, motion, grid, bx, dt);
         }
         for out in &self.chunk_candidates {
@@ -637,11 +635,11 @@ impl PairSearch {
             // then in neighbouring cells. cells_per_edge sized them for the
             // skin target at least.
             let skin = (h / (1.0 + 1e-6) - self.d_max * (1.0 + 1e-9)).max(0.0);
-            self.build_reaches
-                .fill(pos, diameter, |_| 0.5 * skin, bx.edge);
+            // The build's reaches first, then the step's in the same array.
+            self.reaches.fill(pos, diameter, |_| 0.5 * skin, bx.edge);
             walk_half_stencils(
                 grid,
-                &self.build_reaches,
+                &self.reaches,
                 &mut self.list_chunks,
                 |a, b, _, out| out.push([a.min(b) as u32, a.max(b) as u32]),
             );
@@ -649,6 +647,8 @@ impl PairSearch {
             self.list.adopt(pairs, diameter, skin);
             self.list.mark_loose(diameter, &self.extent);
         }
+        let extent = &self.extent;
+        self.reaches.fill(pos, diameter, |k| extent[k], bx.edge);
         let edge = bx.edge as f32;
         let reaches = &self.reaches;
         // From the lower slot, with r the minimum image.
@@ -671,7 +671,6 @@ impl PairSearch {
         let loose_slots = &list.loose_slots;
         let per_loose = loose_slots.len().div_ceil(CHUNKS).max(1);
         let largest = 0.5 * self.d_max + self.ext_max;
-        let extent = &self.extent;
         self.chunk_candidates
             .par_iter_mut()
             .enumerate()
