@@ -844,6 +844,31 @@ mod tests {
     use super::*;
     use rand::Rng;
 
+    /// Every pair's first contact in the step, tested directly (O(N^2), a
+    /// test's oracle), as `label(a, b, t)` of the slots a < b.
+    fn every_contact<T>(
+        pos: &[Vec3],
+        diameter: &[f64],
+        paths: &[Path],
+        motion: Motion,
+        bx: &PeriodicBox,
+        dt: f64,
+        label: impl Fn(usize, usize, f64) -> T,
+    ) -> Vec<T> {
+        let mut all = Vec::new();
+        for a in 0..pos.len() {
+            for b in a + 1..pos.len() {
+                let r = bx.min_image(&pos[a], &pos[b]);
+                let contact = 0.5 * (diameter[a] + diameter[b]);
+                let (ma, mb) = (motion.mover(a, &paths[a]), motion.mover(b, &paths[b]));
+                if let Some(t) = first_contact(r, &ma, &mb, contact, 0.0, dt) {
+                    all.push(label(a, b, t));
+                }
+            }
+        }
+        all
+    }
+
     #[test]
     fn find_with_wide_particles_matches_brute_force() {
         // Ballistic particles in a 1 mm box, most slow and small, a few fast
@@ -910,25 +935,10 @@ mod tests {
             }
             found.sort();
             let all = brute.get_or_insert_with(|| {
-                let mut all = Vec::new();
-                for a in 0..n {
-                    for b in a + 1..n {
-                        let (pa, pb) = (&paths[a], &paths[b]);
-                        let r = bx.min_image(&pos[a], &pos[b]);
-                        let contact = 0.5 * (diameter[a] + diameter[b]);
-                        if let Some(t) = first_contact(
-                            r,
-                            &motion.mover(a, pa),
-                            &motion.mover(b, pb),
-                            contact,
-                            0.0,
-                            dt,
-                        ) {
-                            let (i, j) = (order[a] as u32, order[b] as u32);
-                            all.push((i.min(j), i.max(j), t.to_bits()));
-                        }
-                    }
-                }
+                let mut all = every_contact(&pos, &diameter, &paths, motion, &bx, dt, |a, b, t| {
+                    let (i, j) = (order[a] as u32, order[b] as u32);
+                    (i.min(j), i.max(j), t.to_bits())
+                });
                 all.sort();
                 all
             });
@@ -1009,17 +1019,9 @@ mod tests {
                 found.push((a.min(b), a.max(b)));
             }
             found.sort();
-            let mut all = Vec::new();
-            for a in 0..m {
-                for b in a + 1..m {
-                    let r = bx.min_image(&pos[a], &pos[b]);
-                    let contact = 0.5 * (diameter[a] + diameter[b]);
-                    let (ma, mb) = (motion.mover(a, &paths[a]), motion.mover(b, &paths[b]));
-                    if first_contact(r, &ma, &mb, contact, 0.0, dt).is_some() {
-                        all.push((id[a].min(id[b]), id[a].max(id[b])));
-                    }
-                }
-            }
+            let mut all = every_contact(&pos, &diameter, &paths, motion, &bx, dt, |a, b, _| {
+                (id[a].min(id[b]), id[a].max(id[b]))
+            });
             all.sort();
             assert_eq!(found, all, "step {step}");
             total += all.len();
