@@ -168,8 +168,13 @@ fn finished_cases(out: &Path) -> BTreeMap<String, (u64, std::time::SystemTime)> 
         .unwrap()
         .flatten()
         .filter_map(|e| {
-            let m = fs::metadata(e.path().join("summary.json")).ok()?;
             let name = e.file_name().to_string_lossy().into_owned();
+            // A run killed while it renamed its staging directory into place
+            // leaves that hidden directory, finished or not; it is no case.
+            if name.starts_with('.') {
+                return None;
+            }
+            let m = fs::metadata(e.path().join("summary.json")).ok()?;
             Some((name, (m.ino(), m.modified().unwrap())))
         })
         .collect()
