@@ -1,7 +1,7 @@
 //! Pairs within a skin of each other, kept over several steps where
 //! particles move independently (no shared flow: `langevin`, `ballistic`),
 //! so that the pair search tests listed pairs instead of walking the cells
-//! every step (docs/performance.md, "neighbour lists").
+//! every step (docs/model.md section 5, "Neighbour lists").
 //!
 //! A list built at positions X with skin S holds every pair (a, b) with
 //! |X_a - X_b| <= (D_a + D_b)/2 + S, D the diameters then. Each particle
@@ -42,8 +42,6 @@ pub struct NeighbourList {
     pub loose: Vec<bool>,
     /// The loose slots, in slot order.
     pub loose_slots: Vec<usize>,
-    /// The skin of the list, m.
-    skin: f64,
     inverse: Vec<u32>,
     sums: Vec<usize>,
 }
@@ -58,12 +56,6 @@ impl NeighbourList {
     pub fn clear(&mut self) {
         self.pairs.clear();
         self.budget.clear();
-        self.skin = 0.0;
-    }
-
-    /// The skin of the list, m.
-    pub fn skin(&self) -> f64 {
-        self.skin
     }
 
     /// Takes `pairs` as the list of skin `skin` for particles of diameters
@@ -71,7 +63,6 @@ impl NeighbourList {
     pub fn adopt(&mut self, pairs: impl Iterator<Item = [u32; 2]>, diameter: &[f64], skin: f64) {
         self.pairs.clear();
         self.pairs.extend(pairs);
-        self.skin = skin;
         self.budget.clear();
         self.budget
             .extend(diameter.iter().map(|d| 0.5 * (skin + d)));

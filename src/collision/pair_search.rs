@@ -333,7 +333,9 @@ impl PairSearch {
     /// `extents_mut`. `current` is the cells per edge of the grid storage is
     /// sorted by (0: none): it is kept while large enough and within a
     /// factor 1.25 of the preferred count, since each change of grid re-sorts
-    /// all of storage (merges lower the count a little every step).
+    /// all of storage (merges lower the count a little every step). Where
+    /// the extents are the particles' own (no shared flow), the cells are
+    /// sized for the neighbour list's skin instead, and the step lists pairs.
     pub fn cells_per_edge(
         &mut self,
         diameter: &[f64],
