@@ -708,6 +708,17 @@ fn dns_edge(case: &Case, t: &Turbulence, warnings: &mut Vec<String>) -> Result<C
             d.kmax_eta
         ));
     }
+    // validation/dns (docs/dns.md section 7): the settling kernel near St 1
+    // rose from k_max eta 1 to 1.5 and no further to 2.
+    if case.forces.gravity_on() && !case.motion.tracer && d.kmax_eta < 1.5 {
+        warnings.push(format!(
+            "motion.model = \"dns\" with gravity at motion.dns.kmax_eta = {}: settling particles near St = 1 \
+             collided 24 % less (g(R) 31 % lower) at k_max eta = 1 than at 1.5 and 2 in validation/dns \
+             (docs/dns.md section 7); motion.dns.kmax_eta = 1.5 resolves them, in a box 1.5 times smaller \
+             for the same grid",
+            d.kmax_eta
+        ));
+    }
     if !case.collision.ghost {
         let n = case.particles.count() as f64;
         warnings.push(format!(

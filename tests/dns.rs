@@ -148,3 +148,18 @@ fn bad_dns_keys_are_refused_by_name() {
     let e = load(&[dns, "motion.dns.edge_m=0.1"]);
     assert!(e.contains("edge_m"), "{e}");
 }
+
+#[test]
+fn settling_at_the_coarsest_resolution_is_warned_of() {
+    // validation/dns: the settling kernel near St 1 is low at k_max eta = 1.
+    let warned = |extra: &[&str]| {
+        let r = sootpath::run::resolve(&dns_case(extra)).unwrap();
+        r.warnings.iter().any(|w| {
+            w.contains("with gravity at motion.dns.kmax_eta") && w.contains("docs/dns.md section 7")
+        })
+    };
+    let gravity = "forces.gravity_m_s2=[0.0,0.0,-9.81]";
+    assert!(warned(&[gravity]));
+    assert!(!warned(&[gravity, "motion.dns.kmax_eta=1.5"]));
+    assert!(!warned(&[]));
+}
