@@ -178,6 +178,8 @@ pub struct PairSearch {
     is_wide: Vec<bool>,
     /// This step tests the neighbour list's pairs (set by `cells_per_edge`).
     listing: bool,
+    /// The skin the step's cells were sized for, m (where pairs are listed).
+    skin_target: f64,
     list: NeighbourList,
     list_chunks: Vec<Vec<[u32; 2]>>,
     sums: Vec<f64>,
@@ -357,6 +359,7 @@ impl PairSearch {
         self.listing = false;
         if self.relative.is_none() {
             let skin = skin_target(&self.extent, &mut self.sums);
+            self.skin_target = skin;
             let listed = |s: f64| (self.d_max + s) * (1.0 + 1e-9);
             self.listing = 3.0 * listed(skin) <= edge;
             self.cells_reach = listed(skin);
@@ -459,7 +462,17 @@ impl PairSearch {
     /// particles only, rather than at the next step's cell stage, where it
     /// would also move their paths. Before any trajectory step, `current`.
     pub fn cells_for_next_step(&self, current: usize, count: usize, edge: f64) -> usize {
-        let (keep, want) = (self.cells_keep * 1.02, self.cells_reach * 1.02);
+        // Where pairs are listed, for the largest diameter after this step's
+        // merges: a grid they outgrow is replaced here, not mid-step.
+        let (keep, want) = if self.listing {
+            let listed = |s: f64| (self.d_max + s) * (1.0 + 1e-9) * 1.02;
+            (
+                listed(SKIN_KEPT * self.skin_target),
+                listed(self.skin_target),
+            )
+        } else {
+            (self.cells_keep * 1.02, self.cells_reach * 1.02)
+        };
         if current == 0 || want == 0.0 || 2.0 * want >= edge {
             return current;
         }
