@@ -118,8 +118,16 @@ pub fn first_contact(
             if s > 0.0 {
                 start = point(start.t + s * h, &r0, p, q, dt);
             }
-            let mid = 0.5 * (start.t + end.t);
-            ends[pending] = point(mid, &r0, p, q, dt);
+            // Split at twice the chord's own time to contact, at most halfway:
+            // the first part then holds the contact in a span whose bow is
+            // far smaller than half the interval's would be.
+            // (Half where the chord starts within contact distance.)
+            let f = match within_reach(&start.r, &(end.r - start.r), contact) {
+                Some(s) if s > 0.0 => (2.0 * s).clamp(1.0 / 1024.0, 0.5),
+                _ => 0.5,
+            };
+            let split = start.t + f * (end.t - start.t);
+            ends[pending] = point(split, &r0, p, q, dt);
             pending += 1;
             continue;
         }
