@@ -6,9 +6,9 @@
 //! `dev` (the sum of the two paths' bows from their chords) of the chord
 //! between its end values, so a chord that stays farther than R + dev rules
 //! the interval out, and a chord that comes nearer narrows it to where the
-//! chord first reaches R + dev; the rest is split in halves, each with a bow
-//! a quarter as large, until the bow is below 1e-9 of R and the chord's own
-//! root is the contact. Contact time and speed are then those of the exact
+//! chord first reaches R + dev; the rest is split, at twice the chord's own
+//! time to contact (at most halfway), into parts of smaller bows, until the
+//! bow is below 1e-9 of R and the chord's own root is the contact. Contact time and speed are then those of the exact
 //! paths whatever dt / tau_p, and no contact is missed that the curves make
 //! by more than that tolerance.
 
