@@ -17,17 +17,18 @@ use std::time::{Duration, Instant};
 /// The cluster tests/slurm/start.sh configures; the test submits to no other.
 const TEST_CLUSTER: &str = "sootpath-test";
 
-/// Six cases: three run lengths (the last about 3 s on one thread, long
-/// enough to be cancelled while it runs) times two replicates.
+/// Six cases: three run lengths (the last about 3 s on one thread at
+/// 33f8755, long enough to be cancelled while it runs; at 8e-3 s it took
+/// 0.3 s and sometimes ended before the cancel) times two replicates.
 const SWEEP: &str = r#"
 mode = "product"
 replicates = 2
 set = ["particles.count=3000", "output.interval_s=5e-4"]
 [vary]
-"run.end_time_s" = [1e-3, 2e-3, 8e-3]
+"run.end_time_s" = [1e-3, 2e-3, 8e-2]
 "#;
 
-/// Index of a long case (run.end_time_s = 8e-3, replicate 0).
+/// Index of a long case (run.end_time_s = 8e-2, replicate 0).
 const LONG: usize = 4;
 
 fn on_path(program: &str) -> bool {
