@@ -169,9 +169,6 @@ pub struct PairSearch {
     ext_max: f64,
     /// The reach the cells were last sized for (`cell_reach`), m.
     cells_reach: f64,
-    /// The least cell edge a grid may keep, m (`cells_reach` but where
-    /// pairs are listed).
-    cells_keep: f64,
     /// The slots whose own reach is more than half a cell, in slot order,
     /// and a flag per slot: their pairs are tested by the wide pass.
     wide: Vec<usize>,
@@ -358,24 +355,27 @@ impl PairSearch {
         // A grid is kept while it holds SKIN_KEPT of the skin target.
         self.listing = false;
         if self.relative.is_none() {
-            let skin = skin_target(&self.extent, &mut self.sums);
-            self.skin_target = skin;
-            let listed = |s: f64| (self.d_max + s) * (1.0 + 1e-9);
-            self.listing = 3.0 * listed(skin) <= edge;
-            self.cells_reach = listed(skin);
-            self.cells_keep = listed(SKIN_KEPT * skin);
+            self.skin_target = skin_target(&self.extent, &mut self.sums);
+            self.listing = 3.0 * self.list_cells().1 <= edge;
         }
-        if !self.listing {
+        let (keep, want) = if self.listing {
+            self.list_cells()
+        } else {
             self.cells_reach = self.cell_reach(diameter, edge, needed);
-            self.cells_keep = self.cells_reach;
-        }
-        Ok(choose_cells(
-            current,
-            self.cells_keep,
-            self.cells_reach,
-            diameter.len(),
-            edge,
-        ))
+            (self.cells_reach, self.cells_reach)
+        };
+        Ok(choose_cells(current, keep, want, diameter.len(), edge))
+    }
+
+    /// Where pairs are listed: the least cell edge a grid may keep and the
+    /// edge a new grid is sized for, m: the largest diameter plus SKIN_KEPT
+    /// of the skin target and plus all of it.
+    fn list_cells(&self) -> (f64, f64) {
+        let listed = |s: f64| (self.d_max + s) * (1.0 + 1e-9);
+        (
+            listed(SKIN_KEPT * self.skin_target),
+            listed(self.skin_target),
+        )
     }
 
     /// The reach to size the cells for, m: `full` (the largest, so that every
@@ -465,14 +465,11 @@ impl PairSearch {
         // Where pairs are listed, for the largest diameter after this step's
         // merges: a grid they outgrow is replaced here, not mid-step.
         let (keep, want) = if self.listing {
-            let listed = |s: f64| (self.d_max + s) * (1.0 + 1e-9) * 1.02;
-            (
-                listed(SKIN_KEPT * self.skin_target),
-                listed(self.skin_target),
-            )
+            self.list_cells()
         } else {
-            (self.cells_keep * 1.02, self.cells_reach * 1.02)
+            (self.cells_reach, self.cells_reach)
         };
+        let (keep, want) = (keep * 1.02, want * 1.02);
         if current == 0 || want == 0.0 || 2.0 * want >= edge {
             return current;
         }
