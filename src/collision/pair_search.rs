@@ -881,6 +881,34 @@ mod tests {
         all
     }
 
+    /// A vector of components uniform in [-1, 1).
+    fn unit(rng: &mut impl Rng) -> Vec3 {
+        Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0))
+    }
+
+    /// Straight paths over a step of `dt` at velocities `vel` (no drag).
+    fn ballistic_paths(vel: &[Vec3], dt: f64) -> Vec<Path> {
+        vel.iter()
+            .map(|&v| Path::start(0.0, Vec3::zeros(), v, v, f64::INFINITY, dt))
+            .collect()
+    }
+
+    /// The queue's contacts among `n` particles, as `label(i, j, t)` of the
+    /// slots i < j, sorted.
+    fn queued<T: Ord>(
+        queue: &mut ContactQueue,
+        n: usize,
+        label: impl Fn(usize, usize, f64) -> T,
+    ) -> Vec<T> {
+        let alive = vec![true; n];
+        let mut found = Vec::new();
+        while let Some(c) = queue.pop_valid(&alive) {
+            found.push(label(c.i as usize, c.j as usize, c.t));
+        }
+        found.sort();
+        found
+    }
+
     #[test]
     fn find_with_wide_particles_matches_brute_force() {
         // Ballistic particles in a 1 mm box, most slow and small, a few fast
@@ -891,16 +919,15 @@ mod tests {
         let edge = 1e-3;
         let bx = PeriodicBox { edge };
         let (n, dt) = (3000, 1e-4);
-        let mut unit = || Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0));
         let raw: Vec<(Vec3, Vec3, f64)> = (0..n)
             .map(|k| {
-                let x = (unit() + Vec3::repeat(1.0)) * 0.5 * edge;
+                let x = (unit(&mut rng) + Vec3::repeat(1.0)) * 0.5 * edge;
                 let (speed, d) = match k % 100 {
                     0 => (0.3, 2e-5),
                     1 => (0.03, 6e-5),
                     _ => (0.03, 1.5e-5),
                 };
-                (x, unit() * speed, d)
+                (x, unit(&mut rng) * speed, d)
             })
             .collect();
         let mut brute: Option<Vec<(u32, u32, u64)>> = None;
@@ -915,10 +942,7 @@ mod tests {
             let vel: Vec<Vec3> = order.iter().map(|&i| raw[i].1).collect();
             let diameter: Vec<f64> = order.iter().map(|&i| raw[i].2).collect();
             let tau = vec![f64::INFINITY; n];
-            let paths: Vec<Path> = vel
-                .iter()
-                .map(|&v| Path::start(0.0, Vec3::zeros(), v, v, f64::INFINITY, dt))
-                .collect();
+            let paths = ballistic_paths(&vel, dt);
             let motion = Motion {
                 vel: &vel,
                 us: &vel,
@@ -938,19 +962,14 @@ mod tests {
                     "the finest grid has wide particles"
                 );
             }
-            let alive = vec![true; n];
-            let mut found = Vec::new();
-            while let Some(c) = queue.pop_valid(&alive) {
-                // By original index, so that grids can be compared.
-                let (a, b) = (order[c.i as usize] as u32, order[c.j as usize] as u32);
-                found.push((a.min(b), a.max(b), c.t.to_bits()));
-            }
-            found.sort();
+            // By original index, so that grids can be compared.
+            let original = |a: usize, b: usize, t: f64| {
+                let (i, j) = (order[a] as u32, order[b] as u32);
+                (i.min(j), i.max(j), t.to_bits())
+            };
+            let found = queued(&mut queue, n, original);
             let all = brute.get_or_insert_with(|| {
-                let mut all = every_contact(&pos, &diameter, &paths, motion, &bx, dt, |a, b, t| {
-                    let (i, j) = (order[a] as u32, order[b] as u32);
-                    (i.min(j), i.max(j), t.to_bits())
-                });
+                let mut all = every_contact(&pos, &diameter, &paths, motion, &bx, dt, original);
                 all.sort();
                 all
             });
@@ -972,9 +991,6 @@ mod tests {
         let edge = 1e-3;
         let bx = PeriodicBox { edge };
         let (n, dt) = (2000, 1e-4);
-        fn unit(rng: &mut impl Rng) -> Vec3 {
-            Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0))
-        }
         let mut pos: Vec<Vec3> = (0..n)
             .map(|_| (unit(&mut rng) + Vec3::repeat(1.0)) * 0.5 * edge)
             .collect();
@@ -990,10 +1006,7 @@ mod tests {
         let (mut current, mut total, mut most_loose, mut rebuilt, mut before) = (0, 0, 0, 0, 0);
         for step in 0..14 {
             let m = pos.len();
-            let paths: Vec<Path> = vel
-                .iter()
-                .map(|&v| Path::start(0.0, Vec3::zeros(), v, v, f64::INFINITY, dt))
-                .collect();
+            let paths = ballistic_paths(&vel, dt);
             *search.extents_mut() = paths.iter().map(|p| p.extent()).collect();
             let cells = search.cells_per_edge(&diameter, edge, current).unwrap();
             assert!(search.listing, "step {step}");
@@ -1025,15 +1038,9 @@ mod tests {
             most_loose = most_loose.max(loose);
             rebuilt += usize::from(2 * loose < before);
             before = loose;
-            let mut found = Vec::new();
-            while let Some(c) = queue.pop_valid(&vec![true; m]) {
-                let (a, b) = (id[c.i as usize], id[c.j as usize]);
-                found.push((a.min(b), a.max(b)));
-            }
-            found.sort();
-            let mut all = every_contact(&pos, &diameter, &paths, motion, &bx, dt, |a, b, _| {
-                (id[a].min(id[b]), id[a].max(id[b]))
-            });
+            let by_id = |a: usize, b: usize, _| (id[a].min(id[b]), id[a].max(id[b]));
+            let found = queued(&mut queue, m, by_id);
+            let mut all = every_contact(&pos, &diameter, &paths, motion, &bx, dt, by_id);
             all.sort();
             assert_eq!(found, all, "step {step}");
             total += all.len();
@@ -1086,10 +1093,11 @@ mod tests {
             let pairs = 20000;
             for _ in 0..pairs {
                 let a = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * spec.edge_m;
-                let mut unit = || Vec3::from_fn(|_, _| rng.gen_range(-1.0..1.0));
-                let r = unit().normalize() * if tracers { 8e-6 } else { 4e-5 } * unit().x.abs();
+                let r = unit(&mut rng).normalize()
+                    * if tracers { 8e-6 } else { 4e-5 }
+                    * unit(&mut rng).x.abs();
                 for x in [a, a + r] {
-                    let (d, t) = match (tracers, unit().x > 0.0) {
+                    let (d, t) = match (tracers, unit(&mut rng).x > 0.0) {
                         (true, _) => (5e-6, f64::INFINITY),
                         (false, true) => (5e-6, 1.8e-4),
                         (false, false) => (10e-6, 7e-4),
@@ -1098,7 +1106,7 @@ mod tests {
                     let (seen, v) = if tracers {
                         (u, u)
                     } else {
-                        (u - accel * t, u - accel * t + unit() * 2e-3)
+                        (u - accel * t, u - accel * t + unit(&mut rng) * 2e-3)
                     };
                     pos.push(x);
                     diameter.push(d);
