@@ -73,7 +73,7 @@ fn main() {
     for n in [64usize, 128] {
         let grid = Grid::new(n, std::f64::consts::TAU);
         let zero = Solver::zero_field(&grid);
-        let mut s = Solver::new(grid, 0.01, Forcing { power_m2_s3: 0.1 }, zero);
+        let mut s = Solver::new(grid, 0.01, Forcing::fixed_power(0.1), zero);
         initial_field(&mut s, 0.5, 1);
         let step = time(|| s.step(1e-3));
         let mut fft = Fft3::new(n);

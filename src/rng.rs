@@ -26,6 +26,8 @@ pub enum Purpose {
     BrownianAfterMerge = 10,
     /// The random start of a `dns` spin-up.
     DnsInitialField = 11,
+    /// The stochastic forcing of a `dns` field, per fluid step.
+    DnsForcing = 12,
 }
 
 /// SplitMix64 finaliser: a bijective mix with good avalanche.

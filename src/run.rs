@@ -746,6 +746,16 @@ fn dns_model(case: &Case, t: &Turbulence, drag: Drag) -> Result<Dns, RunError> {
         k_m2_s2: t.k_m2_s2,
         spin_up_s: d.spin_up_eddy_times * t.k_m2_s2 / t.epsilon_m2_s3,
         seed: case.run.seed,
+        forcing: d.forcing,
+        forcing_time_s: match d.forcing {
+            dns::forcing::Scheme::FixedPower => 0.0,
+            dns::forcing::Scheme::Stochastic => {
+                d.forcing_time_eddy_times
+                    .unwrap_or(crate::input::config::DEFAULT_FORCING_TIME_EDDY_TIMES)
+                    * t.k_m2_s2
+                    / t.epsilon_m2_s3
+            }
+        },
     };
     let key = |e: String| RunError(format!("key `motion.dns.field_file`: {e}"));
     let (solver, report) = match &d.field_file {

@@ -479,10 +479,20 @@ pub struct DnsSpec {
     #[serde(default = "default_spin_up")]
     pub spin_up_eddy_times: f64,
     /// A spun-up field: read when it exists (it must be for this grid, edge,
-    /// nu and eps), else spun up and written there for later runs and seeds.
+    /// nu, eps and forcing), else spun up and written there for later runs and seeds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub field_file: Option<PathBuf>,
+    /// `fixed_power` (the power put in is eps at every instant) or
+    /// `stochastic` (Eswaran & Pope's Ornstein-Uhlenbeck forcing, eps on average).
+    #[serde(default)]
+    pub forcing: crate::fluid::dns::forcing::Scheme,
+    /// stochastic: the forcing's time scale T_F in the case's k/eps, dimensionless.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forcing_time_eddy_times: Option<f64>,
 }
+
+/// The stochastic forcing's time scale in k/eps when the case gives none.
+pub const DEFAULT_FORCING_TIME_EDDY_TIMES: f64 = 0.1;
 
 impl Default for DnsSpec {
     fn default() -> Self {
@@ -491,6 +501,8 @@ impl Default for DnsSpec {
             kmax_eta: one(),
             spin_up_eddy_times: default_spin_up(),
             field_file: None,
+            forcing: Default::default(),
+            forcing_time_eddy_times: None,
         }
     }
 }
@@ -1450,6 +1462,22 @@ impl Case {
                 num(d.spin_up_eddy_times),
                 "a non-negative finite number of large-eddy times k/eps",
             ));
+        }
+        if let Some(t) = d.forcing_time_eddy_times {
+            if d.forcing != crate::fluid::dns::forcing::Scheme::Stochastic {
+                return Err(err(
+                    "motion.dns.forcing_time_eddy_times",
+                    num(t),
+                    "no value: it applies only to motion.dns.forcing = \"stochastic\"",
+                ));
+            }
+            if !(t.is_finite() && t > 0.0 && t <= 10.0) {
+                return Err(err(
+                    "motion.dns.forcing_time_eddy_times",
+                    num(t),
+                    "a forcing time scale above 0 and at most 10 large-eddy times k/eps",
+                ));
+            }
         }
         Ok(())
     }

@@ -1,29 +1,206 @@
-//! Fixed-power forcing of the lowest wavenumbers (docs/dns.md section 2):
-//! f_k = (P / S) u_k for 0 < |n| <= 2 (n the integer wavevector), where
-//! S = sum over those modes of |u_k|^2, so that the power put in,
-//! sum_k Re(f_k . conj(u_k)) = P, is the target dissipation at every
-//! instant. f is parallel to u mode by mode, so it is divergence-free and
-//! leaves the phases alone; the large scales are held, the rest of the
-//! spectrum is free.
+//! Forcing of the lowest wavenumbers (docs/dns.md section 2), one of two
+//! schemes:
+//! - fixed power: f_k = (P / S) u_k for 0 < |n| <= 2 (n the integer
+//!   wavevector), S = sum over those modes of |u_k|^2, so that the power put
+//!   in, sum_k Re(f_k . conj(u_k)) = P, is the target dissipation at every
+//!   instant. f is parallel to u mode by mode, so it is divergence-free and
+//!   leaves the phases alone; the large scales are held, the rest of the
+//!   spectrum is free.
+//! - stochastic (Eswaran & Pope 1988, the forcing of the DNS of settling
+//!   droplets this model is set beside): for 0 < |n|^2 <= 8, f_k is the
+//!   divergence-free part of b_k, each component of b_k a complex
+//!   Ornstein-Uhlenbeck process of time scale T_F, independent of the flow.
+//!   Its power is P on average only: for T_F short against the flow's
+//!   response, <Re(f . conj u)> = sum_k <|f_k|^2> T_F, which sets the
+//!   variance; what the flow dissipates is reported, not imposed.
 
 use super::spectral::{spectral_sum, Grid, Spectral};
+use crate::rng::{stream, Purpose};
+use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
+use realfft::num_complex::Complex64;
+use serde::{Deserialize, Serialize};
 
-/// Squared integer wavenumber of the highest forced shell, |n| <= 2.
+/// Squared integer wavenumber of the highest shell of the fixed-power
+/// forcing, |n| <= 2.
 pub const FORCED_SHELL_SQ: i64 = 4;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Squared integer wavenumber of the highest stochastically forced shell,
+/// |n| <= 2 2^1/2 (Eswaran & Pope's band).
+pub const STOCHASTIC_SHELL_SQ: i64 = 8;
+
+/// Which forcing holds the flow (`motion.dns.forcing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    #[default]
+    FixedPower,
+    Stochastic,
+}
+
+impl Scheme {
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::FixedPower => "fixed_power",
+            Scheme::Stochastic => "stochastic",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
 pub struct Forcing {
     /// P, m^2/s^3 (0: no forcing, decaying turbulence).
     pub power_m2_s3: f64,
+    /// The Ornstein-Uhlenbeck forcing; `None`: the fixed power.
+    pub stochastic: Option<Stochastic>,
+}
+
+/// One stochastically forced mode of the half spectrum: its slot, and in the
+/// kz = 0 plane the slot of its partner -k, whose forcing is the conjugate.
+#[derive(Debug, Clone, PartialEq)]
+struct Mode {
+    slot: usize,
+    partner: Option<usize>,
+    n: [f64; 3],
+}
+
+/// The state of the Ornstein-Uhlenbeck forcing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stochastic {
+    /// T_F, s.
+    pub time_s: f64,
+    seed: u64,
+    /// Updates drawn so far (each fluid step draws one); keys the draws.
+    updates: u64,
+    modes: Vec<Mode>,
+    /// b_k of each mode, m/s^2.
+    b: Vec<[Complex64; 3]>,
+}
+
+fn shell_sq(k: [i64; 3]) -> i64 {
+    k[0] * k[0] + k[1] * k[1] + k[2] * k[2]
 }
 
 fn forced(k: [i64; 3]) -> bool {
-    let k2 = k[0] * k[0] + k[1] * k[1] + k[2] * k[2];
+    let k2 = shell_sq(k);
     k2 > 0 && k2 <= FORCED_SHELL_SQ
 }
 
+impl Stochastic {
+    /// Per-component variance of b, <|b_c|^2> = s^2, m^2/s^4: the
+    /// divergence-free part keeps two of three components, so each forced
+    /// mode of the full spectrum holds <|f_k|^2> = 2 s^2, and the modes (two
+    /// per entry of `modes`: k and its conjugate) put in P = 2 n 2 s^2 T_F.
+    fn variance(&self, power: f64) -> f64 {
+        power / (4.0 * self.modes.len() as f64 * self.time_s)
+    }
+
+    /// The forcing of the modes 0 < |n|^2 <= 8 of `grid` at time scale
+    /// `time_s`, started from its stationary distribution for `power`.
+    pub fn new(grid: &Grid, power: f64, time_s: f64, seed: u64) -> Stochastic {
+        let (n, m) = (grid.n, grid.m);
+        let mut modes = Vec::new();
+        for jy in 0..n {
+            for kz in 0..m.min(3) {
+                for jx in 0..n {
+                    let k = grid.wavevector(jy, kz, jx);
+                    let k2 = shell_sq(k);
+                    if k2 == 0 || k2 > STOCHASTIC_SHELL_SQ {
+                        continue;
+                    }
+                    let slot = (jy * m + kz) * n + jx;
+                    let partner = (kz == 0).then(|| (((n - jy) % n) * m) * n + (n - jx) % n);
+                    // Of a kz = 0 pair, the lower slot carries the process.
+                    if partner.is_some_and(|p| p < slot) {
+                        continue;
+                    }
+                    modes.push(Mode {
+                        slot,
+                        partner,
+                        n: k.map(|c| c as f64),
+                    });
+                }
+            }
+        }
+        let mut s = Stochastic {
+            time_s,
+            seed,
+            updates: 0,
+            b: vec![[Complex64::new(0.0, 0.0); 3]; modes.len()],
+            modes,
+        };
+        let sd = s.variance(power).sqrt();
+        let mut rng = stream(seed, Purpose::DnsForcing, u64::MAX, 0);
+        for b in s.b.iter_mut() {
+            for c in b.iter_mut() {
+                *c = complex_normal(&mut rng) * sd;
+            }
+        }
+        s
+    }
+
+    /// Advances every b over dt (exactly: b <- a b + s (1 - a^2)^1/2 xi,
+    /// a = exp(-dt/T_F)), from the draws keyed by the update's number.
+    fn advance(&mut self, power: f64, dt: f64) {
+        let a = (-dt / self.time_s).exp();
+        let kick = self.variance(power).sqrt() * (1.0 - a * a).max(0.0).sqrt();
+        let mut rng = stream(self.seed, Purpose::DnsForcing, self.updates, 0);
+        for b in self.b.iter_mut() {
+            for c in b.iter_mut() {
+                *c = *c * a + complex_normal(&mut rng) * kick;
+            }
+        }
+        self.updates += 1;
+    }
+
+    /// f_k of mode `j`: b_k less its part along k.
+    fn force(&self, j: usize) -> [Complex64; 3] {
+        let (b, n) = (&self.b[j], &self.modes[j].n);
+        let k2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        let along = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]) / k2;
+        [0, 1, 2].map(|c| b[c] - along * n[c])
+    }
+
+    /// The state as numbers (the update count, then b's real and imaginary
+    /// parts), after the field's in a field file or checkpoint.
+    fn state(&self) -> Vec<f64> {
+        let mut s = vec![self.updates as f64];
+        for b in &self.b {
+            for c in b {
+                s.extend([c.re, c.im]);
+            }
+        }
+        s
+    }
+
+    fn state_len(&self) -> usize {
+        1 + 6 * self.b.len()
+    }
+
+    fn restore(&mut self, s: &[f64]) {
+        self.updates = s[0] as u64;
+        for (b, part) in self.b.iter_mut().zip(s[1..].chunks(6)) {
+            for (c, p) in b.iter_mut().zip(part.chunks(2)) {
+                *c = Complex64::new(p[0], p[1]);
+            }
+        }
+    }
+}
+
+/// A complex normal of unit variance, <|z|^2> = 1.
+fn complex_normal(rng: &mut impl rand::Rng) -> Complex64 {
+    let (re, im): (f64, f64) = (StandardNormal.sample(rng), StandardNormal.sample(rng));
+    Complex64::new(re, im) * std::f64::consts::FRAC_1_SQRT_2
+}
+
 impl Forcing {
+    pub fn fixed_power(power_m2_s3: f64) -> Forcing {
+        Forcing {
+            power_m2_s3,
+            stochastic: None,
+        }
+    }
+
     /// S = sum over the forced modes of |u_k|^2 (full spectrum), m^2/s^2.
     fn band(grid: &Grid, u: &Spectral, partials: &mut [f64]) -> f64 {
         spectral_sum(grid, partials, |k, i| {
@@ -35,9 +212,47 @@ impl Forcing {
         })
     }
 
+    /// Moves the stochastic forcing on by one fluid step of dt, s (it is
+    /// held over the step); the fixed power has nothing to move.
+    pub fn advance(&mut self, dt: f64) {
+        if let Some(s) = &mut self.stochastic {
+            s.advance(self.power_m2_s3, dt);
+        }
+    }
+
+    /// The power the forcing puts into the flow u, sum_k Re(f_k . conj
+    /// u_k), m^2/s^3: P under the fixed power (for any field but zero).
+    pub fn power_into(&self, u: &Spectral) -> f64 {
+        let Some(s) = &self.stochastic else {
+            return self.power_m2_s3;
+        };
+        let mut p = 0.0;
+        for (j, mode) in s.modes.iter().enumerate() {
+            let f = s.force(j);
+            let dot: f64 = (0..3).map(|c| (f[c] * u[c][mode.slot].conj()).re).sum();
+            // The mode and its conjugate give the same product.
+            p += 2.0 * dot;
+        }
+        p
+    }
+
     /// out += f(u).
     pub fn add(&self, grid: &Grid, u: &Spectral, out: &mut Spectral, partials: &mut [f64]) {
         if self.power_m2_s3 == 0.0 {
+            return;
+        }
+        if let Some(s) = &self.stochastic {
+            for (j, mode) in s.modes.iter().enumerate() {
+                let f = s.force(j);
+                for c in 0..3 {
+                    out[c][mode.slot] += f[c];
+                    if let Some(p) = mode.partner {
+                        if p != mode.slot {
+                            out[c][p] += f[c].conj();
+                        }
+                    }
+                }
+            }
             return;
         }
         let s = Self::band(grid, u, partials);
@@ -61,6 +276,22 @@ impl Forcing {
                         }
                     }
                 });
+        }
+    }
+
+    /// The forcing's own state (none for the fixed power).
+    pub fn state(&self) -> Vec<f64> {
+        self.stochastic.as_ref().map_or(Vec::new(), |s| s.state())
+    }
+
+    pub fn state_len(&self) -> usize {
+        self.stochastic.as_ref().map_or(0, |s| s.state_len())
+    }
+
+    /// Restores `state()`'s numbers (`s.len()` must be `state_len()`).
+    pub fn restore(&mut self, s: &[f64]) {
+        if let Some(st) = &mut self.stochastic {
+            st.restore(s);
         }
     }
 }

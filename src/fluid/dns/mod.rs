@@ -13,7 +13,7 @@ pub mod spectral;
 use crate::fluid::{seen_in_field, Drag, MergedParticle, ParticleView};
 use crate::periodic::Vec3;
 use crate::rng::{stream, Purpose};
-use forcing::Forcing;
+use forcing::{Forcing, Scheme, Stochastic};
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -39,6 +39,23 @@ pub struct Setup {
     /// Length of the spin-up, s.
     pub spin_up_s: f64,
     pub seed: u64,
+    /// The forcing scheme (files written before it was a choice: fixed power).
+    #[serde(default)]
+    pub forcing: Scheme,
+    /// The stochastic forcing's time scale T_F, s (0 under the fixed power).
+    #[serde(default)]
+    pub forcing_time_s: f64,
+}
+
+impl Setup {
+    /// The forcing of a field of this setup on `grid`, started afresh.
+    fn forcing(&self, grid: &Grid) -> Forcing {
+        Forcing {
+            power_m2_s3: self.epsilon_m2_s3,
+            stochastic: (self.forcing == Scheme::Stochastic)
+                .then(|| Stochastic::new(grid, self.epsilon_m2_s3, self.forcing_time_s, self.seed)),
+        }
+    }
 }
 
 /// The achieved field (`summary.json`'s `dns`): means over the second half
@@ -52,8 +69,15 @@ pub struct DnsReport {
     pub re_lambda: f64,
     /// Dissipation nu <|grad u|^2>, m^2/s^3.
     pub epsilon_m2_s3: f64,
-    /// The forcing's power, the case's eps, m^2/s^3.
+    /// The power the forcing put in over the window, m^2/s^3: the case's
+    /// eps under the fixed power, its mean under the stochastic forcing.
     pub injected_power_m2_s3: f64,
+    /// Which forcing held the field (files before the choice: fixed power).
+    #[serde(default)]
+    pub forcing: Scheme,
+    /// The stochastic forcing's time scale T_F, s (0: fixed power).
+    #[serde(default)]
+    pub forcing_time_s: f64,
     pub k_m2_s2: f64,
     pub case_k_m2_s2: f64,
     pub case_epsilon_m2_s3: f64,
@@ -120,44 +144,39 @@ fn cfl_step(solver: &mut Solver) -> f64 {
 /// achieved over the second half.
 pub fn spin_up(setup: &Setup) -> (Solver, DnsReport) {
     let grid = Grid::new(setup.grid, setup.edge_m);
-    let forcing = Forcing {
-        power_m2_s3: setup.epsilon_m2_s3,
-    };
+    let forcing = setup.forcing(&grid);
     let zero = Solver::zero_field(&grid);
     let mut solver = Solver::new(grid, setup.nu_m2_s, forcing, zero);
     initial_field(&mut solver, setup.k_m2_s2, setup.seed);
     let window_start = 0.5 * setup.spin_up_s;
-    let (mut t_w, mut k_w, mut eps_w, mut l_w) = (0.0, 0.0, 0.0, 0.0);
+    let (mut t_w, mut k_w, mut eps_w, mut l_w, mut p_w) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let means = |solver: &mut Solver| {
+        [
+            solver.energy(),
+            solver.dissipation(),
+            solver.integral_scale(),
+        ]
+    };
     while solver.time < setup.spin_up_s {
         let dt = cfl_step(&mut solver).min(setup.spin_up_s - solver.time);
         // Trapezoidal means over the window.
         let inside = solver.time >= window_start;
-        let before = (
-            solver.energy(),
-            solver.dissipation(),
-            solver.integral_scale(),
-        );
+        let before = means(&mut solver);
         solver.step(dt);
         if inside {
-            let after = (
-                solver.energy(),
-                solver.dissipation(),
-                solver.integral_scale(),
-            );
+            let after = means(&mut solver);
             t_w += dt;
-            k_w += 0.5 * dt * (before.0 + after.0);
-            eps_w += 0.5 * dt * (before.1 + after.1);
-            l_w += 0.5 * dt * (before.2 + after.2);
+            k_w += 0.5 * dt * (before[0] + after[0]);
+            eps_w += 0.5 * dt * (before[1] + after[1]);
+            l_w += 0.5 * dt * (before[2] + after[2]);
+            p_w += dt * solver.step_power;
         }
     }
     if t_w == 0.0 {
         // No window (spin-up 0): the field as it starts.
-        (t_w, k_w, eps_w, l_w) = (
-            1.0,
-            solver.energy(),
-            solver.dissipation(),
-            solver.integral_scale(),
-        );
+        let now = means(&mut solver);
+        let p = solver.forcing.power_into(&solver.u_hat);
+        (t_w, k_w, eps_w, l_w, p_w) = (1.0, now[0], now[1], now[2], p);
     }
     let (k, eps, l) = (k_w / t_w, eps_w / t_w, l_w / t_w);
     let nu = setup.nu_m2_s;
@@ -173,7 +192,9 @@ pub fn spin_up(setup: &Setup) -> (Solver, DnsReport) {
         },
         re_lambda: k * (20.0 / (3.0 * nu * eps)).sqrt(),
         epsilon_m2_s3: eps,
-        injected_power_m2_s3: setup.epsilon_m2_s3,
+        injected_power_m2_s3: p_w / t_w,
+        forcing: setup.forcing,
+        forcing_time_s: setup.forcing_time_s,
         k_m2_s2: k,
         case_k_m2_s2: setup.k_m2_s2,
         case_epsilon_m2_s3: setup.epsilon_m2_s3,
@@ -228,17 +249,23 @@ pub fn load(path: &Path, setup: &Setup) -> Result<(Solver, DnsReport), String> {
     let h: Header = serde_json::from_str(&line).map_err(|e| format!("{name}: header: {e}"))?;
     let s = &h.setup;
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+    let forcing_of = |s: &Setup| match s.forcing {
+        Scheme::FixedPower => "fixed_power forcing".to_string(),
+        Scheme::Stochastic => format!("stochastic forcing of time {:e} s", s.forcing_time_s),
+    };
     if s.grid != setup.grid
         || !close(s.edge_m, setup.edge_m)
         || !close(s.nu_m2_s, setup.nu_m2_s)
         || !close(s.epsilon_m2_s3, setup.epsilon_m2_s3)
+        || s.forcing != setup.forcing
+        || !close(s.forcing_time_s, setup.forcing_time_s)
     {
         return Err(format!(
-            "{name}: spun up for grid {}, edge {:e} m, nu {:e} m^2/s, eps {:e} m^2/s^3; this case needs grid {}, \
-             edge {:e} m, nu {:e} m^2/s, eps {:e} m^2/s^3: expected another motion.dns.field_file (a name that \
+            "{name}: spun up for grid {}, edge {:e} m, nu {:e} m^2/s, eps {:e} m^2/s^3, {}; this case needs grid {}, \
+             edge {:e} m, nu {:e} m^2/s, eps {:e} m^2/s^3, {}: expected another motion.dns.field_file (a name that \
              does not exist yet is spun up and written)",
-            s.grid, s.edge_m, s.nu_m2_s, s.epsilon_m2_s3, setup.grid, setup.edge_m, setup.nu_m2_s,
-            setup.epsilon_m2_s3
+            s.grid, s.edge_m, s.nu_m2_s, s.epsilon_m2_s3, forcing_of(s), setup.grid, setup.edge_m, setup.nu_m2_s,
+            setup.epsilon_m2_s3, forcing_of(setup)
         ));
     }
     let mut raw = Vec::new();
@@ -249,9 +276,8 @@ pub fn load(path: &Path, setup: &Setup) -> Result<(Solver, DnsReport), String> {
         .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
         .collect();
     let grid = Grid::new(setup.grid, setup.edge_m);
-    let forcing = Forcing {
-        power_m2_s3: setup.epsilon_m2_s3,
-    };
+    // The file's own forcing seed: its state continues the file's draws.
+    let forcing = h.setup.forcing(&grid);
     let zero = Solver::zero_field(&grid);
     let mut solver = Solver::new(grid, setup.nu_m2_s, forcing, zero);
     if raw.len() % 8 != 0 {

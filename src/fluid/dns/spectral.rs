@@ -118,6 +118,9 @@ pub struct Solver {
     pub u_hat: Spectral,
     /// Time since the field began, s.
     pub time: f64,
+    /// The power the forcing put in over the last step, m^2/s^3: the
+    /// forcing of that step on the mean of the field at its two ends.
+    pub step_power: f64,
     fft: Fft3,
     stage: Spectral,
     rhs: Spectral,
@@ -149,6 +152,7 @@ impl Solver {
             forcing,
             u_hat,
             time: 0.0,
+            step_power: 0.0,
             fft,
         }
     }
@@ -287,6 +291,8 @@ impl Solver {
     /// One Heun step of dt (s): with E = exp(-nu k^2 dt),
     /// u* = E (u + dt N(u)), u(t+dt) = E (u + dt/2 N(u)) + dt/2 N(u*).
     pub fn step(&mut self, dt: f64) {
+        self.forcing.advance(dt);
+        let power_before = self.forcing.power_into(&self.u_hat);
         let Solver {
             grid,
             nu,
@@ -334,13 +340,15 @@ impl Solver {
         // docs/dns.md section 3); u is projected after every step.
         Solver::make_hermitian(grid, u_hat);
         Solver::remove_divergence(grid, u_hat);
+        self.step_power = 0.5 * (power_before + self.forcing.power_into(&self.u_hat));
         self.time += dt;
     }
 
     /// The solver's state as numbers: time, then the three components'
-    /// real and imaginary parts slot by slot.
+    /// real and imaginary parts slot by slot, then the forcing's state (none
+    /// for the fixed power).
     pub fn state(&self) -> Vec<f64> {
-        let mut s = Vec::with_capacity(1 + 6 * self.u_hat[0].len());
+        let mut s = Vec::with_capacity(1 + 6 * self.u_hat[0].len() + self.forcing.state_len());
         s.push(self.time);
         for c in &self.u_hat {
             for v in c {
@@ -348,25 +356,33 @@ impl Solver {
                 s.push(v.im);
             }
         }
+        s.extend(self.forcing.state());
         s
     }
 
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
         let len = self.u_hat[0].len();
-        if s.len() != 1 + 6 * len {
+        let field = 1 + 6 * len;
+        if s.len() != field + self.forcing.state_len() {
             return Err(format!(
-                "expected a dns field of {} values (a {}^3 grid), found {}",
-                1 + 6 * len,
+                "expected a dns field of {} values (a {}^3 grid{}), found {}",
+                field + self.forcing.state_len(),
                 self.grid.n,
+                if self.forcing.stochastic.is_some() {
+                    " and its stochastic forcing"
+                } else {
+                    ""
+                },
                 s.len()
             ));
         }
         self.time = s[0];
-        for (c, part) in self.u_hat.iter_mut().zip(s[1..].chunks(2 * len)) {
+        for (c, part) in self.u_hat.iter_mut().zip(s[1..field].chunks(2 * len)) {
             for (v, p) in c.iter_mut().zip(part.chunks(2)) {
                 *v = Complex64::new(p[0], p[1]);
             }
         }
+        self.forcing.restore(&s[field..]);
         Ok(())
     }
 }

@@ -9,7 +9,7 @@ use std::f64::consts::TAU;
 fn solver_of(n: usize, nu: f64, power: f64, f: impl Fn(f64, f64, f64) -> [f64; 3]) -> Solver {
     let grid = Grid::new(n, TAU);
     let zero = Solver::zero_field(&grid);
-    let mut s = Solver::new(grid, nu, Forcing { power_m2_s3: power }, zero);
+    let mut s = Solver::new(grid, nu, Forcing::fixed_power(power), zero);
     let mut u: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n * n * n]);
     let h = TAU / n as f64;
     for ix in 0..n {
@@ -182,7 +182,7 @@ fn anti_hermitian(s: &Solver) -> f64 {
 #[test]
 fn forcing_feeds_no_anti_hermitian_part() {
     let mut s = solver_of(16, 0.02, 0.0, |_, _, _| [0.0; 3]);
-    s.forcing = Forcing { power_m2_s3: 0.5 };
+    s.forcing = Forcing::fixed_power(0.5);
     initial_field(&mut s, 1.0, 5);
     let mut seeded = s.clone();
     // A forced mode, |n| = 1 along x, and its partner on the kz = 0 plane.
@@ -246,7 +246,7 @@ fn max_divergence(s: &Solver) -> f64 {
 #[test]
 fn forcing_feeds_no_divergent_part() {
     let mut s = solver_of(16, 0.02, 0.0, |_, _, _| [0.0; 3]);
-    s.forcing = Forcing { power_m2_s3: 0.5 };
+    s.forcing = Forcing::fixed_power(0.5);
     initial_field(&mut s, 1.0, 7);
     // A longitudinal seed in the forced mode |n| = 1 along x (kz = 0 plane,
     // with its conjugate partner), u_x parallel to k.
@@ -268,7 +268,7 @@ fn forcing_feeds_no_divergent_part() {
 #[test]
 fn divergence_stays_at_round_off() {
     let mut s = solver_of(16, 0.02, 0.0, |_, _, _| [0.0; 3]);
-    s.forcing = Forcing { power_m2_s3: 0.5 };
+    s.forcing = Forcing::fixed_power(0.5);
     initial_field(&mut s, 1.0, 3);
     for _ in 0..30 {
         let dt = cfl_step(&mut s);
@@ -350,6 +350,8 @@ fn small_setup() -> Setup {
         k_m2_s2: 0.5,
         spin_up_s: 0.5,
         seed: 1,
+        forcing: Scheme::FixedPower,
+        forcing_time_s: 0.0,
     }
 }
 
@@ -417,4 +419,126 @@ fn field_file_round_trips() {
     };
     let e = load(&path, &other).unwrap_err();
     assert!(e.contains("nu 1e-2") && e.contains("nu 2e-2"), "{e}");
+}
+
+/// A solver of an 8^3 box of edge 2 pi, at rest, under the stochastic
+/// forcing of power `power` and time scale `time` (s).
+fn stochastic_solver(nu: f64, power: f64, time: f64, seed: u64) -> Solver {
+    let mut s = solver_of(8, nu, 0.0, |_, _, _| [0.0; 3]);
+    s.forcing = Forcing {
+        power_m2_s3: power,
+        stochastic: Some(forcing::Stochastic::new(&s.grid, power, time, seed)),
+    };
+    s
+}
+
+/// The stochastic forcing alone, on a zero field: the modes 0 < |n|^2 <= 8
+/// (92 of the full spectrum) and no other, each divergence-free, and the
+/// kz = 0 plane Hermitian (a mode and its partner -k conjugates), so that it
+/// is a real force on the grid.
+#[test]
+fn stochastic_forcing_is_a_real_divergence_free_force_of_the_band() {
+    let s = stochastic_solver(0.0, 1.0, 0.5, 3);
+    let g = s.grid.clone();
+    let mut out = Solver::zero_field(&g);
+    let mut partials = vec![0.0; g.n];
+    s.forcing.add(&g, &s.u_hat, &mut out, &mut partials);
+    let mut forced_full = 0.0;
+    for jy in 0..g.n {
+        for kz in 0..g.m {
+            for jx in 0..g.n {
+                let k = g.wavevector(jy, kz, jx);
+                let k2 = k[0] * k[0] + k[1] * k[1] + k[2] * k[2];
+                let i = (jy * g.m + kz) * g.n + jx;
+                let f = [out[0][i], out[1][i], out[2][i]];
+                let size: f64 = f.iter().map(|c| c.norm()).sum();
+                if k2 == 0 || k2 > 8 {
+                    assert_eq!(size, 0.0, "mode {k:?} forced");
+                    continue;
+                }
+                assert!(size > 0.0, "mode {k:?} not forced");
+                forced_full += g.weight(kz);
+                let div = f[0] * k[0] as f64 + f[1] * k[1] as f64 + f[2] * k[2] as f64;
+                assert!(div.norm() < 1e-14 * size, "mode {k:?}: k.f = {div}");
+                if kz == 0 {
+                    let p = (((g.n - jy) % g.n) * g.m) * g.n + (g.n - jx) % g.n;
+                    for c in 0..3 {
+                        assert_eq!(out[c][p], f[c].conj(), "mode {k:?} and its partner");
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(forced_full, 92.0);
+}
+
+/// Inviscid and started at rest, the field's energy is the forcing's work
+/// alone (the dealiased nonlinear term moves energy, never makes it). For an
+/// Ornstein-Uhlenbeck force of time T, <E(t)> = P (t - T (1 - e^(-t/T))),
+/// the power P the variance is set for; the mean over 8 seeds at t = 20 T
+/// (each of 92 modes, two components: sd about 2.5 %) within 8 %, and the
+/// step-by-step work the run reports equals the energy gained.
+#[test]
+fn stochastic_forcing_puts_in_its_power_on_average() {
+    let (power, time) = (1e-4, 0.5);
+    let (dt, steps) = (0.025, 400);
+    let t = dt * steps as f64;
+    let expected = power * (t - time * (1.0 - (-t / time).exp()));
+    let mut mean = 0.0;
+    for seed in 0..8 {
+        let mut s = stochastic_solver(0.0, power, time, seed);
+        let mut work = 0.0;
+        for _ in 0..steps {
+            s.step(dt);
+            work += s.step_power * dt;
+        }
+        let e = s.energy();
+        assert!(
+            (work - e).abs() < 1e-3 * e,
+            "seed {seed}: work {work:e} against the energy gained {e:e}"
+        );
+        mean += e / 8.0;
+    }
+    eprintln!(
+        "stochastic forcing: mean energy over P (t - T (1 - e^-t/T)) = {:.4}",
+        mean / expected
+    );
+    assert!(
+        (mean / expected - 1.0).abs() < 0.08,
+        "mean energy {mean:e} against {expected:e}"
+    );
+}
+
+/// The stochastic forcing's draws follow the field file: a field saved and
+/// read back goes on as the one that stayed in memory, bit for bit, and a
+/// file of the other forcing is refused with both named.
+#[test]
+fn stochastic_field_file_goes_on_as_the_field() {
+    let setup = Setup {
+        forcing: Scheme::Stochastic,
+        forcing_time_s: 0.05,
+        ..small_setup()
+    };
+    let (mut s, report) = spin_up(&setup);
+    assert_eq!(report.forcing, Scheme::Stochastic);
+    assert!(report.injected_power_m2_s3 > 0.0);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("field.dns");
+    save(&path, &setup, &report, &s).unwrap();
+    let (mut back, _) = load(&path, &setup).unwrap();
+    for _ in 0..3 {
+        let dt = cfl_step(&mut s);
+        s.step(dt);
+        back.step(dt);
+    }
+    assert!(s
+        .state()
+        .iter()
+        .zip(back.state())
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    let e = load(&path, &small_setup()).unwrap_err();
+    assert!(
+        e.contains("stochastic forcing of time 5e-2 s") && e.contains("fixed_power forcing"),
+        "{e}"
+    );
 }
