@@ -64,31 +64,74 @@ fn a_case_switches_to_dns_and_its_box_edge_is_named() {
     assert!(r.sim.counts.collisions > 0, "{:?}", r.sim.counts);
 }
 
+/// Both forcings: the fixed power and the stochastic one, whose draws are
+/// part of the field's state.
+const FORCINGS: [&str; 2] = [
+    "motion.dns.forcing=\"fixed_power\"",
+    "motion.dns.forcing=\"stochastic\"",
+];
+
 #[test]
 fn one_and_two_threads_give_the_same_run() {
-    let c = dns_case(&["run.end_time_s=0.005"]);
-    let (a, b) = (run_case(&c, 1), run_case(&c, 2));
-    assert_eq!(a.sim.counts, b.sim.counts);
-    assert!(a
-        .sim
-        .particles
-        .pos
-        .iter()
-        .zip(&b.sim.particles.pos)
-        .all(|(p, q)| p
+    for forcing in FORCINGS {
+        let c = dns_case(&["run.end_time_s=0.005", forcing]);
+        let (a, b) = (run_case(&c, 1), run_case(&c, 2));
+        assert_eq!(a.sim.counts, b.sim.counts);
+        assert!(a
+            .sim
+            .particles
+            .pos
             .iter()
-            .zip(q.iter())
-            .all(|(x, y)| x.to_bits() == y.to_bits())));
+            .zip(&b.sim.particles.pos)
+            .all(|(p, q)| p
+                .iter()
+                .zip(q.iter())
+                .all(|(x, y)| x.to_bits() == y.to_bits())));
+    }
 }
 
 #[test]
 fn a_resumed_dns_run_is_the_uninterrupted_run() {
-    let c = dns_case(&["run.checkpoint_interval_s=4e-3"]);
-    let whole = run_case(&c, 2);
-    let (_, resumed) = interrupted_and_resumed(&c, 11);
-    assert_eq!(resumed.sim.counts, whole.sim.counts);
-    assert_eq!(resumed.sim.particles.pos, whole.sim.particles.pos);
-    assert_eq!(resumed.sim.particles.vel, whole.sim.particles.vel);
+    for forcing in FORCINGS {
+        let c = dns_case(&["run.checkpoint_interval_s=4e-3", forcing]);
+        let whole = run_case(&c, 2);
+        let (_, resumed) = interrupted_and_resumed(&c, 11);
+        assert_eq!(resumed.sim.counts, whole.sim.counts, "{forcing}");
+        assert_eq!(resumed.sim.particles.pos, whole.sim.particles.pos);
+        assert_eq!(resumed.sim.particles.vel, whole.sim.particles.vel);
+    }
+}
+
+/// The stochastic forcing's field is another flow than the fixed power's,
+/// its report names it, its time scale from the key, and the power it put
+/// in (near the case's eps for a time scale short against the flow's, not
+/// equal to it).
+#[test]
+fn the_stochastic_forcing_is_reported() {
+    let fixed = run_case(&dns_case(&["run.end_time_s=0.002"]), 2);
+    let st = run_case(
+        &dns_case(&[
+            "run.end_time_s=0.002",
+            FORCINGS[1],
+            "motion.dns.forcing_time_eddy_times=0.02",
+            "motion.dns.spin_up_eddy_times=2",
+        ]),
+        2,
+    );
+    let (f, s) = (fixed.resolved.dns.unwrap(), st.resolved.dns.unwrap());
+    let eps = fixed.resolved.turbulence.epsilon_m2_s3;
+    assert!((f.injected_power_m2_s3 / eps - 1.0).abs() < 1e-12);
+    // Measured 0.92 of eps put in, 0.93 dissipated (T_F = 0.02 k/eps; at the
+    // default 0.1 k/eps the flow's own decorrelation of its forced modes
+    // takes more of it: 0.79 at 32^3, docs/dns.md section 2).
+    let put_in = s.injected_power_m2_s3 / eps;
+    assert!(put_in != 1.0 && (put_in - 1.0).abs() < 0.2, "{put_in}");
+    assert_ne!(f.k_m2_s2, s.k_m2_s2);
+    let summary = sootpath::output::run_dir::summary(&st);
+    assert_eq!(summary["dns"]["forcing"], "stochastic");
+    let t = summary["dns"]["forcing_time_s"].as_f64().unwrap();
+    let k_eps = st.resolved.turbulence.k_m2_s2 / eps;
+    assert!((t / (0.02 * k_eps) - 1.0).abs() < 1e-12, "T_F {t} s");
 }
 
 #[test]
@@ -137,6 +180,19 @@ fn bad_dns_keys_are_refused_by_name() {
             "motion.dns.spin_up_eddy_times",
         ),
         (vec!["motion.dns.grid=32"], "motion.dns"),
+        (
+            vec![dns, "motion.dns.forcing_time_eddy_times=0.2"],
+            "motion.dns.forcing_time_eddy_times",
+        ),
+        (
+            vec![
+                dns,
+                "motion.dns.forcing=\"stochastic\"",
+                "motion.dns.forcing_time_eddy_times=0",
+            ],
+            "motion.dns.forcing_time_eddy_times",
+        ),
+        (vec![dns, "motion.dns.forcing=\"random\""], "forcing"),
         (
             vec![dns, "collision.detection=\"stochastic\""],
             "collision.detection",
