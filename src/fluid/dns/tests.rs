@@ -542,3 +542,46 @@ fn stochastic_field_file_goes_on_as_the_field() {
         "{e}"
     );
 }
+
+/// The interpolated velocity is not exactly divergence-free (the spectral
+/// field is): rms div u over the rms of one longitudinal derivative at 500
+/// random points, by central differences of 1e-4 h. Measured 0.072 on this
+/// spun-up 16^3 field at k_max eta = 1 (0.057, 0.024 and 0.013 on the saved
+/// 32^3 fields of validation/dns at k_max eta 1, 1.5 and 2; a 6-point
+/// Lagrange scheme gives 0.033 and 0.025 at 16^3 and 32^3, docs/dns.md
+/// section 4); the spectral sum's, the oracle of the differencing, 1e-9.
+#[test]
+fn interpolated_divergence_is_measured() {
+    let (s, _) = spin_up(&small_setup());
+    let mut s = s;
+    let n = s.grid.n;
+    let mut u: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n * n * n]);
+    s.velocity_on_grid(&mut u);
+    let l = s.grid.edge_m;
+    let d = 1e-4 * l / n as f64;
+    let mut rng = rand_pcg::Pcg64Mcg::new(11);
+    let (mut div2, mut grad2, mut exact_div2, mut exact_grad2) = (0.0, 0.0, 0.0, 0.0);
+    for _ in 0..500 {
+        let x = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * l;
+        let (mut div, mut exact_div) = (0.0, 0.0);
+        for c in 0..3 {
+            let mut e = Vec3::zeros();
+            e[c] = d;
+            let du = (interp::velocity(&u, n, l, &(x + e))[c]
+                - interp::velocity(&u, n, l, &(x - e))[c])
+                / (2.0 * d);
+            let exact = (spectral_velocity(&s, &(x + e))[c] - spectral_velocity(&s, &(x - e))[c])
+                / (2.0 * d);
+            div += du;
+            exact_div += exact;
+            grad2 += du * du / 3.0;
+            exact_grad2 += exact * exact / 3.0;
+        }
+        div2 += div * div;
+        exact_div2 += exact_div * exact_div;
+    }
+    let (ratio, exact) = ((div2 / grad2).sqrt(), (exact_div2 / exact_grad2).sqrt());
+    eprintln!("rms div u / rms du_i/dx_i: interpolated {ratio:.3e}, spectral {exact:.1e}");
+    assert!(exact < 1e-6, "the differencing: {exact:e}");
+    assert!((0.03..0.1).contains(&ratio), "interpolated: {ratio:e}");
+}
