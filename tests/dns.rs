@@ -61,6 +61,18 @@ fn a_case_switches_to_dns_and_its_box_edge_is_named() {
         s["dns"]["case_epsilon_m2_s3"].as_f64().unwrap(),
         r.resolved.turbulence.epsilon_m2_s3
     );
+    // The run's own means of the field, over its 20 particle steps; the
+    // kernel's Saffman-Turner rate uses them over its window (here all).
+    let run = &s["dns"]["run"];
+    let eps = run["epsilon_m2_s3"].as_f64().unwrap();
+    assert!((eps / d.epsilon_m2_s3 - 1.0).abs() < 0.5, "{run}");
+    assert!((run["to_s"].as_f64().unwrap() - 0.02).abs() < 1e-12);
+    assert_eq!(
+        s["kernel"]["saffman_turner_epsilon_m2_s3"]
+            .as_f64()
+            .unwrap(),
+        eps
+    );
     assert!(r.sim.counts.collisions > 0, "{:?}", r.sim.counts);
 }
 
@@ -99,6 +111,12 @@ fn a_resumed_dns_run_is_the_uninterrupted_run() {
         assert_eq!(resumed.sim.counts, whole.sim.counts, "{forcing}");
         assert_eq!(resumed.sim.particles.pos, whole.sim.particles.pos);
         assert_eq!(resumed.sim.particles.vel, whole.sim.particles.vel);
+        // The field's means over the run are carried in the checkpoint too.
+        let run = |r: &sootpath::run::RunResult| {
+            sootpath::output::run_dir::summary(r)["dns"]["run"].clone()
+        };
+        assert!(run(&whole)["epsilon_m2_s3"].as_f64().unwrap() > 0.0);
+        assert_eq!(run(&resumed), run(&whole), "{forcing}");
     }
 }
 

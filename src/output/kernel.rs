@@ -453,12 +453,20 @@ pub fn summary(r: &RunResult) -> Option<Value> {
     }
     let group_pairs = s.group_pairs(&shell_spec);
     let nu = r.resolved.settings.gas.kinematic_viscosity_m2_s;
-    let (eps, eps_source) = match &r.resolved.dns {
-        Some(d) => (
+    let run_means = match &r.sim.fluid {
+        crate::fluid::FluidModel::Dns(m) => m.run_means(start),
+        _ => None,
+    };
+    let (eps, eps_source) = match (&r.resolved.dns, run_means) {
+        (Some(_), Some(m)) => (
+            m.epsilon_m2_s3,
+            "the dns field's own dissipation over the window (the mean of its particle steps)",
+        ),
+        (Some(d), None) => (
             d.epsilon_m2_s3,
             "the dns field's own dissipation (dns.epsilon_m2_s3)",
         ),
-        None => (
+        (None, _) => (
             r.resolved.turbulence.epsilon_m2_s3,
             "the case's turbulence.epsilon_m2_s3",
         ),

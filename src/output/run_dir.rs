@@ -884,7 +884,7 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
             "field": r.resolved.field,
             "note": crate::output::rates::langevin_note(r),
         },
-        "dns": r.resolved.dns,
+        "dns": dns_report(r),
         "forces": forces_report(r),
         "counts": counts_with_intervals(c),
         "frequencies": {
@@ -1128,4 +1128,18 @@ mod tests {
             String::from_utf8(csv_text(&rows)).unwrap()
         );
     }
+}
+
+/// The dns field as spun up, and under `run` its means over the run's
+/// particle steps (what the particles saw; under the stochastic forcing not
+/// the spin-up's).
+fn dns_report(r: &RunResult) -> serde_json::Value {
+    let Some(d) = &r.resolved.dns else {
+        return serde_json::Value::Null;
+    };
+    let mut v = json!(d);
+    if let crate::fluid::FluidModel::Dns(m) = &r.sim.fluid {
+        v["run"] = json!(m.run_means(0.0));
+    }
+    v
 }

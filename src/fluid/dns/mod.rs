@@ -302,6 +302,21 @@ pub struct Dns {
     tracer: bool,
     drag: Drag,
     dt: f64,
+    /// (fluid time s, dissipation m^2/s^3, k m^2/s^2) after each particle
+    /// step: the field the particles saw, which under the stochastic forcing
+    /// is not held at the spin-up's means.
+    history: Vec<[f64; 3]>,
+}
+
+/// Means of the field over a stretch of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RunMeans {
+    pub from_s: f64,
+    pub to_s: f64,
+    pub epsilon_m2_s3: f64,
+    pub k_m2_s2: f64,
+    pub re_lambda: f64,
+    pub kolmogorov_time_s: f64,
 }
 
 impl Dns {
@@ -317,7 +332,31 @@ impl Dns {
             tracer,
             drag,
             dt,
+            history: Vec::new(),
         }
+    }
+
+    /// The field's means over the particle steps that end after `from_s`
+    /// (None before the first such step).
+    pub fn run_means(&self, from_s: f64) -> Option<RunMeans> {
+        let after: Vec<&[f64; 3]> = self
+            .history
+            .iter()
+            .filter(|h| h[0] > from_s * (1.0 + 1e-12))
+            .collect();
+        let n = after.len() as f64;
+        let last = after.last()?;
+        let eps = after.iter().map(|h| h[1]).sum::<f64>() / n;
+        let k = after.iter().map(|h| h[2]).sum::<f64>() / n;
+        let nu = self.solver.nu;
+        Some(RunMeans {
+            from_s,
+            to_s: last[0],
+            epsilon_m2_s3: eps,
+            k_m2_s2: k,
+            re_lambda: k * (20.0 / (3.0 * nu * eps)).sqrt(),
+            kolmogorov_time_s: (nu / eps).sqrt(),
+        })
     }
 
     fn fluid(&self, x: &Vec3) -> Vec3 {
@@ -372,15 +411,29 @@ impl Dns {
             self.solver.step(self.dt / sub as f64);
         }
         self.solver.velocity_on_grid(&mut self.on_grid);
+        let (eps, k) = (self.solver.dissipation(), self.solver.energy());
+        self.history.push([self.solver.time, eps, k]);
     }
 
-    /// The field's state (its time and spectrum), for a checkpoint.
+    /// The field's state (its time, spectrum and forcing, then the run's
+    /// history of its means), for a checkpoint.
     pub fn state(&self) -> Vec<f64> {
-        self.solver.state()
+        let mut s = self.solver.state();
+        s.extend(self.history.iter().flatten());
+        s
     }
 
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
-        self.solver.restore(s)?;
+        let field = self.solver.state_len();
+        if s.len() < field || (s.len() - field) % 3 != 0 {
+            return Err(format!(
+                "expected a dns field of {field} values (a {}^3 grid) and a history of threes, found {}",
+                self.solver.grid.n,
+                s.len()
+            ));
+        }
+        self.solver.restore(&s[..field])?;
+        self.history = s[field..].chunks(3).map(|h| [h[0], h[1], h[2]]).collect();
         self.solver.velocity_on_grid(&mut self.on_grid);
         Ok(())
     }

@@ -360,6 +360,11 @@ impl Solver {
         s
     }
 
+    /// The length of `state()`.
+    pub fn state_len(&self) -> usize {
+        1 + 6 * self.u_hat[0].len() + self.forcing.state_len()
+    }
+
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
         let len = self.u_hat[0].len();
         let field = 1 + 6 * len;
