@@ -958,6 +958,20 @@ pub fn summary(r: &RunResult) -> serde_json::Value {
     out
 }
 
+/// The dns field as spun up, and under `run` its means over the run's
+/// particle steps (what the particles saw; under the stochastic forcing not
+/// the spin-up's).
+fn dns_report(r: &RunResult) -> serde_json::Value {
+    let Some(d) = &r.resolved.dns else {
+        return serde_json::Value::Null;
+    };
+    let mut v = json!(d);
+    if let crate::fluid::FluidModel::Dns(m) = &r.sim.fluid {
+        v["run"] = json!(m.run_means(0.0));
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1128,18 +1142,4 @@ mod tests {
             String::from_utf8(csv_text(&rows)).unwrap()
         );
     }
-}
-
-/// The dns field as spun up, and under `run` its means over the run's
-/// particle steps (what the particles saw; under the stochastic forcing not
-/// the spin-up's).
-fn dns_report(r: &RunResult) -> serde_json::Value {
-    let Some(d) = &r.resolved.dns else {
-        return serde_json::Value::Null;
-    };
-    let mut v = json!(d);
-    if let crate::fluid::FluidModel::Dns(m) = &r.sim.fluid {
-        v["run"] = json!(m.run_means(0.0));
-    }
-    v
 }

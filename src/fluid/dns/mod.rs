@@ -425,7 +425,7 @@ impl Dns {
 
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
         let field = self.solver.state_len();
-        if s.len() < field || (s.len() - field) % 3 != 0 {
+        if s.len() < field || !(s.len() - field).is_multiple_of(3) {
             return Err(format!(
                 "expected a dns field of {field} values (a {}^3 grid) and a history of threes, found {}",
                 self.solver.grid.n,
