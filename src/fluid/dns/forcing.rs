@@ -246,10 +246,10 @@ impl Forcing {
                 let f = s.force(j);
                 for c in 0..3 {
                     out[c][mode.slot] += f[c];
+                    // No forced mode is its own partner: that takes
+                    // |n_i| = N/2 >= 4, beyond the band.
                     if let Some(p) = mode.partner {
-                        if p != mode.slot {
-                            out[c][p] += f[c].conj();
-                        }
+                        out[c][p] += f[c].conj();
                     }
                 }
             }
