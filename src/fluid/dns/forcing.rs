@@ -38,15 +38,6 @@ pub enum Scheme {
     Stochastic,
 }
 
-impl Scheme {
-    pub fn name(self) -> &'static str {
-        match self {
-            Scheme::FixedPower => "fixed_power",
-            Scheme::Stochastic => "stochastic",
-        }
-    }
-}
-
 #[derive(Debug, Clone, PartialEq)]
 pub struct Forcing {
     /// P, m^2/s^3 (0: no forcing, decaying turbulence).
