@@ -719,6 +719,18 @@ fn dns_edge(case: &Case, t: &Turbulence, warnings: &mut Vec<String>) -> Result<C
             d.kmax_eta
         ));
     }
+    // validation/dns (docs/dns.md section 7): at one Re_lambda the fixed
+    // power's coherent large scales gather settling particles more than a
+    // stochastic forcing's.
+    if case.forces.gravity_on() && d.forcing == crate::fluid::dns::forcing::Scheme::FixedPower {
+        warnings.push(
+            "motion.model = \"dns\" with gravity and motion.dns.forcing = \"fixed_power\": at Re_lambda 28 the \
+             g(R) of settling particles was 1.34 and 1.22 times (St 0.46 and 0.87) that of a field under the \
+             stochastic forcing (in a box of 5.8 integral scales against 4.0), which comes nearer published DNS \
+             (docs/dns.md section 7); motion.dns.forcing = \"stochastic\" is that forcing"
+                .to_string(),
+        );
+    }
     if !case.collision.ghost {
         let n = case.particles.count() as f64;
         warnings.push(format!(

@@ -127,29 +127,35 @@ fn a_resumed_dns_run_is_the_uninterrupted_run() {
 #[test]
 fn the_stochastic_forcing_is_reported() {
     let fixed = run_case(&dns_case(&["run.end_time_s=0.002"]), 2);
-    let st = run_case(
-        &dns_case(&[
+    let stochastic = |extra: &[&str]| {
+        let mut o = vec![
             "run.end_time_s=0.002",
             FORCINGS[1],
-            "motion.dns.forcing_time_eddy_times=0.02",
             "motion.dns.spin_up_eddy_times=2",
-        ]),
-        2,
-    );
+        ];
+        o.extend_from_slice(extra);
+        run_case(&dns_case(&o), 2)
+    };
+    let st = stochastic(&[]);
     let (f, s) = (fixed.resolved.dns.unwrap(), st.resolved.dns.unwrap());
     let eps = fixed.resolved.turbulence.epsilon_m2_s3;
     assert!((f.injected_power_m2_s3 / eps - 1.0).abs() < 1e-12);
-    // Measured 0.92 of eps put in, 0.93 dissipated (T_F = 0.02 k/eps; at the
-    // default 0.1 k/eps the flow's own decorrelation of its forced modes
-    // takes more of it: 0.79 at 32^3, docs/dns.md section 2).
+    // Measured 0.92 of eps put in, 0.93 dissipated at the default T_F =
+    // 0.02 k/eps (at 0.1 k/eps the flow's own decorrelation of its forced
+    // modes takes more of it: 0.79 at 32^3, docs/dns.md section 2).
     let put_in = s.injected_power_m2_s3 / eps;
     assert!(put_in != 1.0 && (put_in - 1.0).abs() < 0.2, "{put_in}");
     assert_ne!(f.k_m2_s2, s.k_m2_s2);
-    let summary = sootpath::output::run_dir::summary(&st);
-    assert_eq!(summary["dns"]["forcing"], "stochastic");
-    let t = summary["dns"]["forcing_time_s"].as_f64().unwrap();
     let k_eps = st.resolved.turbulence.k_m2_s2 / eps;
-    assert!((t / (0.02 * k_eps) - 1.0).abs() < 1e-12, "T_F {t} s");
+    let time = |r: &sootpath::run::RunResult| {
+        let summary = sootpath::output::run_dir::summary(r);
+        assert_eq!(summary["dns"]["forcing"], "stochastic");
+        summary["dns"]["forcing_time_s"].as_f64().unwrap() / k_eps
+    };
+    let default = sootpath::input::config::DEFAULT_FORCING_TIME_EDDY_TIMES;
+    assert!((time(&st) / default - 1.0).abs() < 1e-12);
+    let other = stochastic(&["motion.dns.forcing_time_eddy_times=0.05"]);
+    assert!((time(&other) / 0.05 - 1.0).abs() < 1e-12);
 }
 
 #[test]
@@ -235,5 +241,21 @@ fn settling_at_the_coarsest_resolution_is_warned_of() {
     let gravity = "forces.gravity_m_s2=[0.0,0.0,-9.81]";
     assert!(warned(&[gravity]));
     assert!(!warned(&[gravity, "motion.dns.kmax_eta=1.5"]));
+    assert!(!warned(&[]));
+}
+
+#[test]
+fn settling_under_the_fixed_power_is_warned_of() {
+    // validation/dns: the fixed power gathers settling particles more.
+    let warned = |extra: &[&str]| {
+        let r = sootpath::run::resolve(&dns_case(extra)).unwrap();
+        r.warnings.iter().any(|w| {
+            w.contains("with gravity and motion.dns.forcing = \"fixed_power\"")
+                && w.contains("docs/dns.md section 7")
+        })
+    };
+    let gravity = "forces.gravity_m_s2=[0.0,0.0,-9.81]";
+    assert!(warned(&[gravity]));
+    assert!(!warned(&[gravity, FORCINGS[1]]));
     assert!(!warned(&[]));
 }

@@ -492,7 +492,7 @@ pub struct DnsSpec {
 }
 
 /// The stochastic forcing's time scale in k/eps when the case gives none.
-pub const DEFAULT_FORCING_TIME_EDDY_TIMES: f64 = 0.1;
+pub const DEFAULT_FORCING_TIME_EDDY_TIMES: f64 = 0.02;
 
 impl Default for DnsSpec {
     fn default() -> Self {

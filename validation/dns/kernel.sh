@@ -21,7 +21,7 @@
 # --threads N: each run's worker threads (default: all cores; results do not depend on it).
 # --forcing stochastic: the field held by Eswaran & Pope's stochastic forcing instead of the
 # fixed power (docs/dns.md section 2), its own field file; results as kernel-N-...-fs;
-# --forcing-time T: its time scale T_F in k/eps (default 0.1), results as kernel-N-...-fsT.
+# --forcing-time T: its time scale T_F in k/eps (default: the model's, 0.02), results as kernel-N-...-fsT.
 # (--update also redraws kernel.svg from every kernel-N.json here).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
