@@ -779,12 +779,14 @@ fn dns_model(case: &Case, t: &Turbulence, drag: Drag) -> Result<Dns, RunError> {
         }
         None => dns::spin_up(&setup),
     };
+    let window_from = case.kernel.as_ref().map_or(0.0, |k| k.start_time_s);
     Ok(Dns::new(
         solver,
         report,
         case.motion.tracer,
         drag,
         case.run.dt_s,
+        window_from,
     ))
 }
 

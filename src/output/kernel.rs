@@ -454,7 +454,7 @@ pub fn summary(r: &RunResult) -> Option<Value> {
     let group_pairs = s.group_pairs(&shell_spec);
     let nu = r.resolved.settings.gas.kinematic_viscosity_m2_s;
     let run_means = match &r.sim.fluid {
-        crate::fluid::FluidModel::Dns(m) => m.run_means(start),
+        crate::fluid::FluidModel::Dns(m) => m.window_means(),
         _ => None,
     };
     let (eps, eps_source) = match (&r.resolved.dns, run_means) {

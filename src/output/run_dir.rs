@@ -967,7 +967,7 @@ fn dns_report(r: &RunResult) -> serde_json::Value {
     };
     let mut v = json!(d);
     if let crate::fluid::FluidModel::Dns(m) = &r.sim.fluid {
-        v["run"] = json!(m.run_means(0.0));
+        v["run"] = json!(m.run_means());
     }
     v
 }

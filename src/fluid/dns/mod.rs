@@ -302,10 +302,72 @@ pub struct Dns {
     tracer: bool,
     drag: Drag,
     dt: f64,
-    /// (fluid time s, dissipation m^2/s^3, k m^2/s^2) after each particle
-    /// step: the field the particles saw, which under the stochastic forcing
-    /// is not held at the spin-up's means.
-    history: Vec<[f64; 3]>,
+    /// Sums of the field's dissipation and k after each particle step, over
+    /// the whole run and from `window.from_s` on (the kernel's window): the
+    /// field the particles saw, which under the stochastic forcing is not
+    /// held at the spin-up's means.
+    whole: Sums,
+    window: Sums,
+}
+
+/// Running sums over particle steps that end after `from_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Sums {
+    from_s: f64,
+    to_s: f64,
+    steps: f64,
+    epsilon: f64,
+    k: f64,
+}
+
+impl Sums {
+    fn new(from_s: f64) -> Sums {
+        Sums {
+            from_s,
+            to_s: from_s,
+            steps: 0.0,
+            epsilon: 0.0,
+            k: 0.0,
+        }
+    }
+
+    fn add(&mut self, t: f64, eps: f64, k: f64) {
+        if t > self.from_s * (1.0 + 1e-12) {
+            self.to_s = t;
+            self.steps += 1.0;
+            self.epsilon += eps;
+            self.k += k;
+        }
+    }
+
+    fn state(&self) -> [f64; 5] {
+        [self.from_s, self.to_s, self.steps, self.epsilon, self.k]
+    }
+
+    fn restore(s: &[f64]) -> Sums {
+        Sums {
+            from_s: s[0],
+            to_s: s[1],
+            steps: s[2],
+            epsilon: s[3],
+            k: s[4],
+        }
+    }
+
+    fn means(&self, nu: f64) -> Option<RunMeans> {
+        if self.steps == 0.0 {
+            return None;
+        }
+        let (eps, k) = (self.epsilon / self.steps, self.k / self.steps);
+        Some(RunMeans {
+            from_s: self.from_s,
+            to_s: self.to_s,
+            epsilon_m2_s3: eps,
+            k_m2_s2: k,
+            re_lambda: k * (20.0 / (3.0 * nu * eps)).sqrt(),
+            kolmogorov_time_s: (nu / eps).sqrt(),
+        })
+    }
 }
 
 /// Means of the field over a stretch of a run.
@@ -320,7 +382,15 @@ pub struct RunMeans {
 }
 
 impl Dns {
-    pub fn new(mut solver: Solver, report: DnsReport, tracer: bool, drag: Drag, dt: f64) -> Dns {
+    /// `window_from_s`: where the second set of means (`window_means`) starts.
+    pub fn new(
+        mut solver: Solver,
+        report: DnsReport,
+        tracer: bool,
+        drag: Drag,
+        dt: f64,
+        window_from_s: f64,
+    ) -> Dns {
         let cells = solver.grid.n.pow(3);
         let mut on_grid: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; cells]);
         solver.velocity_on_grid(&mut on_grid);
@@ -332,31 +402,19 @@ impl Dns {
             tracer,
             drag,
             dt,
-            history: Vec::new(),
+            whole: Sums::new(0.0),
+            window: Sums::new(window_from_s),
         }
     }
 
-    /// The field's means over the particle steps that end after `from_s`
-    /// (None before the first such step).
-    pub fn run_means(&self, from_s: f64) -> Option<RunMeans> {
-        let after: Vec<&[f64; 3]> = self
-            .history
-            .iter()
-            .filter(|h| h[0] > from_s * (1.0 + 1e-12))
-            .collect();
-        let n = after.len() as f64;
-        let last = after.last()?;
-        let eps = after.iter().map(|h| h[1]).sum::<f64>() / n;
-        let k = after.iter().map(|h| h[2]).sum::<f64>() / n;
-        let nu = self.solver.nu;
-        Some(RunMeans {
-            from_s,
-            to_s: last[0],
-            epsilon_m2_s3: eps,
-            k_m2_s2: k,
-            re_lambda: k * (20.0 / (3.0 * nu * eps)).sqrt(),
-            kolmogorov_time_s: (nu / eps).sqrt(),
-        })
+    /// The field's means over the run's particle steps so far.
+    pub fn run_means(&self) -> Option<RunMeans> {
+        self.whole.means(self.solver.nu)
+    }
+
+    /// The same from the window's start on (None before its first step).
+    pub fn window_means(&self) -> Option<RunMeans> {
+        self.window.means(self.solver.nu)
     }
 
     fn fluid(&self, x: &Vec3) -> Vec3 {
@@ -411,29 +469,37 @@ impl Dns {
             self.solver.step(self.dt / sub as f64);
         }
         self.solver.velocity_on_grid(&mut self.on_grid);
-        let (eps, k) = (self.solver.dissipation(), self.solver.energy());
-        self.history.push([self.solver.time, eps, k]);
+        let (t, eps, k) = (
+            self.solver.time,
+            self.solver.dissipation(),
+            self.solver.energy(),
+        );
+        self.whole.add(t, eps, k);
+        self.window.add(t, eps, k);
     }
 
-    /// The field's state (its time, spectrum and forcing, then the run's
-    /// history of its means), for a checkpoint.
+    /// The field's state (its time, spectrum and forcing, then the sums of
+    /// its means), for a checkpoint.
     pub fn state(&self) -> Vec<f64> {
         let mut s = self.solver.state();
-        s.extend(self.history.iter().flatten());
+        s.extend(self.whole.state());
+        s.extend(self.window.state());
         s
     }
 
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
         let field = self.solver.state_len();
-        if s.len() < field || !(s.len() - field).is_multiple_of(3) {
+        if s.len() != field + 10 {
             return Err(format!(
-                "expected a dns field of {field} values (a {}^3 grid) and a history of threes, found {}",
+                "expected a dns field of {} values (a {}^3 grid and the run's means), found {}",
+                field + 10,
                 self.solver.grid.n,
                 s.len()
             ));
         }
         self.solver.restore(&s[..field])?;
-        self.history = s[field..].chunks(3).map(|h| [h[0], h[1], h[2]]).collect();
+        self.whole = Sums::restore(&s[field..field + 5]);
+        self.window = Sums::restore(&s[field + 5..]);
         self.solver.velocity_on_grid(&mut self.on_grid);
         Ok(())
     }
