@@ -91,6 +91,13 @@ pub struct DnsReport {
     pub derivative_skewness: f64,
 }
 
+/// Re_lambda = k (20 / (3 nu eps))^1/2 of a field of energy k (m^2/s^2) and
+/// dissipation eps (m^2/s^3): `box_acceleration::taylor_reynolds` at
+/// u'^2 = 2k/3, written in k so that the value does not pass through u'.
+fn re_lambda(k: f64, nu: f64, eps: f64) -> f64 {
+    k * (20.0 / (3.0 * nu * eps)).sqrt()
+}
+
 /// Box edge for N and the case's eta so that k_max eta = `kmax_eta`:
 /// k_max = (N-1)/3 2 pi / L.
 pub fn edge_for(grid: usize, eta_m: f64, kmax_eta: f64) -> f64 {
@@ -190,7 +197,7 @@ pub fn spin_up(setup: &Setup) -> (Solver, DnsReport) {
         } else {
             0.0
         },
-        re_lambda: k * (20.0 / (3.0 * nu * eps)).sqrt(),
+        re_lambda: re_lambda(k, nu, eps),
         epsilon_m2_s3: eps,
         injected_power_m2_s3: p_w / t_w,
         forcing: setup.forcing,
@@ -364,7 +371,7 @@ impl Sums {
             to_s: self.to_s,
             epsilon_m2_s3: eps,
             k_m2_s2: k,
-            re_lambda: k * (20.0 / (3.0 * nu * eps)).sqrt(),
+            re_lambda: re_lambda(k, nu, eps),
             kolmogorov_time_s: (nu / eps).sqrt(),
         })
     }
