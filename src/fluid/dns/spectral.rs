@@ -348,7 +348,7 @@ impl Solver {
     /// real and imaginary parts slot by slot, then the forcing's state (none
     /// for the fixed power).
     pub fn state(&self) -> Vec<f64> {
-        let mut s = Vec::with_capacity(1 + 6 * self.u_hat[0].len() + self.forcing.state_len());
+        let mut s = Vec::with_capacity(self.state_len());
         s.push(self.time);
         for c in &self.u_hat {
             for v in c {
@@ -368,10 +368,10 @@ impl Solver {
     pub fn restore(&mut self, s: &[f64]) -> Result<(), String> {
         let len = self.u_hat[0].len();
         let field = 1 + 6 * len;
-        if s.len() != field + self.forcing.state_len() {
+        if s.len() != self.state_len() {
             return Err(format!(
                 "expected a dns field of {} values (a {}^3 grid{}), found {}",
-                field + self.forcing.state_len(),
+                self.state_len(),
                 self.grid.n,
                 if self.forcing.stochastic.is_some() {
                     " and its stochastic forcing"

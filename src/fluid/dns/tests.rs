@@ -552,8 +552,7 @@ fn stochastic_field_file_goes_on_as_the_field() {
 /// section 4); the spectral sum's, the oracle of the differencing, 1e-9.
 #[test]
 fn interpolated_divergence_is_measured() {
-    let (s, _) = spin_up(&small_setup());
-    let mut s = s;
+    let (mut s, _) = spin_up(&small_setup());
     let n = s.grid.n;
     let mut u: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n * n * n]);
     s.velocity_on_grid(&mut u);
